@@ -1,0 +1,40 @@
+// magcal/core/model_selection.hpp - `ml --model auto`: the smallest model the data supports.
+//
+// The three ML models are nested (offset, 4 parameters; diagonal, 6; full, 9). Each is fitted and
+// scored by the Bayesian information criterion of its Gaussian residuals,
+//     BIC = N ln(RSS / N) + k ln N,      RSS = sum_i (|W (x_i - b)| - F)^2,
+// and the model with the lowest BIC is chosen: a larger model must lower the residual variance by a
+// factor exp(-(dk ln N) / N) to be preferred, so extra parameters are paid for in evidence. RSS / N
+// is floored at (1e-12 F)^2 so that noise-free data (RSS = 0 to rounding) picks the smallest exact
+// model. The full model starts from the ellipsoid fit, the diagonal one from the full result's
+// diagonal, the offset one from the sphere fit.
+#pragma once
+
+#include <array>
+#include <span>
+
+#include "magcal/core/ml_fit.hpp"
+
+namespace magcal::core {
+
+template <typename Scalar>
+struct ModelSelection {
+  std::array<MlFitSummary<Scalar>, 3> fits;  ///< indexed by ModelKind: offset, diagonal, full
+  std::array<double, 3> bic{};               ///< +inf for a model whose fit failed
+  ModelKind chosen = ModelKind::kFull;
+  bool ok = false;  ///< false when no model could be fitted (fits[..].status say why)
+
+  const MlFitSummary<Scalar>& best() const { return fits[static_cast<int>(chosen)]; }
+};
+
+/// Fits the three ML models; options.model is ignored.
+template <typename Scalar>
+ModelSelection<Scalar> fit_ml_auto(std::span<const Vector3<Scalar>> samples,
+                                   const MlFitOptions<Scalar>& options = {});
+
+extern template ModelSelection<float> fit_ml_auto(std::span<const Vector3<float>>,
+                                                  const MlFitOptions<float>&);
+extern template ModelSelection<double> fit_ml_auto(std::span<const Vector3<double>>,
+                                                   const MlFitOptions<double>&);
+
+}  // namespace magcal::core

@@ -1,0 +1,84 @@
+#include "magcal/core/ellipsoid_rls.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace magcal::core {
+
+template <typename Scalar>
+void EllipsoidRls<Scalar>::reset() {
+  const Scalar h0 = settings_.initial_radius;
+  c_ << Scalar(0), Scalar(1), Scalar(0), Scalar(1), Scalar(0), -h0 * h0;
+  p_ = Matrix6::Identity() * settings_.initial_covariance;
+  center_ = settings_.center;
+  scale_ = settings_.scale;
+  count_ = 0;
+  non_finite_ = 0;
+}
+
+template <typename Scalar>
+void EllipsoidRls<Scalar>::regressor(const Vector3<Scalar>& x_n, Vector6* a, Scalar* b) {
+  const Scalar x = x_n.x(), y = x_n.y(), z = x_n.z();
+  *a << Scalar(-2) * x, y * y, Scalar(-2) * y, z * z, Scalar(-2) * z, Scalar(1);
+  *b = -x * x;
+}
+
+template <typename Scalar>
+void EllipsoidRls<Scalar>::update(const Vector3<Scalar>& m_raw) {
+  if (!m_raw.allFinite()) {
+    ++non_finite_;
+    return;
+  }
+  if (!(scale_ > Scalar(0))) {
+    center_ = m_raw;
+    scale_ = std::max(m_raw.norm(), Scalar(1e-30));
+  }
+  Vector6 a;
+  Scalar b;
+  regressor(((m_raw - center_) / scale_).eval(), &a, &b);
+  const Scalar lambda = settings_.forgetting_factor;
+  const Vector6 pa = p_ * a;  // P symmetric, so a^T P = pa^T
+  const Scalar denom = lambda + a.dot(pa);
+  const Vector6 k = pa / denom;
+  c_ += k * (b - a.dot(c_));
+  p_ -= k * pa.transpose();
+  if (lambda != Scalar(1)) p_ /= lambda;
+  // Keep P exactly symmetric: rounding otherwise lets it drift and lose definiteness.
+  p_ = (Scalar(0.5) * (p_ + p_.transpose())).eval();
+  ++count_;
+}
+
+template <typename Scalar>
+typename EllipsoidRls<Scalar>::Result EllipsoidRls<Scalar>::result() const {
+  Result r;
+  r.samples = count_;
+  if (count_ < 6) return r;
+  if (!c_.allFinite() || !p_.allFinite()) {
+    r.status = FitStatus::kNonFinite;
+    return r;
+  }
+  const Scalar c1 = c_(0), c2 = c_(1), c3 = c_(2), c4 = c_(3), c5 = c_(4), c6 = c_(5);
+  if (!(c2 > Scalar(0)) || !(c4 > Scalar(0))) {
+    r.status = FitStatus::kNotAnEllipsoid;
+    return r;
+  }
+  const Scalar g = c1 * c1 + c3 * c3 / c2 + c5 * c5 / c4 - c6;
+  if (!(g > Scalar(0))) {
+    r.status = FitStatus::kNotAnEllipsoid;
+    return r;
+  }
+  const Vector3<Scalar> centre_n(c1, c3 / c2, c5 / c4);
+  const Vector3<Scalar> axes_n(std::sqrt(g), std::sqrt(g / c2), std::sqrt(g / c4));
+  r.semi_axes = axes_n * scale_;
+  const Vector3<Scalar> b = center_ + scale_ * centre_n;
+  // |diag(1/axes) (x - b)| = 1 in input units.
+  const Matrix3<Scalar> w1 = r.semi_axes.cwiseInverse().asDiagonal();
+  r.calibration = make_calibration<Scalar>(b, w1, Scalar(1), ModelKind::kDiagonal);
+  r.status = FitStatus::kConverged;
+  return r;
+}
+
+template class EllipsoidRls<float>;
+template class EllipsoidRls<double>;
+
+}  // namespace magcal::core

@@ -1,0 +1,21 @@
+// Compiled only into the strict (-fno-exceptions -fno-rtti -Werror) object library: includes every
+// public core header so that each of them, not only the sources, is held to the firmware contract.
+#include "magcal/core/calibration.hpp"
+#include "magcal/core/ellipsoid_fit.hpp"
+#include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/minmax.hpp"
+#include "magcal/core/ml_fit.hpp"
+#include "magcal/core/model_selection.hpp"
+#include "magcal/core/normalization.hpp"
+#include "magcal/core/residuals.hpp"
+#include "magcal/core/sphere_fit.hpp"
+#include "magcal/core/types.hpp"
+
+namespace magcal::core {
+template struct Calibration<float>;
+template struct Calibration<double>;
+template class ResidualAccumulator<float>;
+template class ResidualAccumulator<double>;
+template struct Normalization<float>;
+template struct Normalization<double>;
+}  // namespace magcal::core

@@ -1,0 +1,206 @@
+#include "magcal/core/ml_fit.hpp"
+
+#include <gtest/gtest.h>
+
+#include "../support/synthetic.hpp"
+#include "magcal/core/ellipsoid_fit.hpp"
+#include "magcal/core/residuals.hpp"
+
+namespace magcal::test {
+namespace {
+
+using Samples = std::vector<Eigen::Vector3d>;
+
+core::MlFitSummary<double> fit(const Samples& s, ModelKind model) {
+  core::MlFitOptions<double> o;
+  o.model = model;
+  return core::fit_ml<double>(std::span<const Eigen::Vector3d>(s), o);
+}
+
+TEST(MlFit, RecoversNoiseFreeDistortionsForEveryCoveringModel) {
+  int case_no = 0;
+  for (ModelKind truth_kind : {ModelKind::kOffset, ModelKind::kDiagonal, ModelKind::kFull}) {
+    for (double offset : {0.0, 2.0, 5.0}) {
+      for (double ratio : {1.2, 2.0}) {
+        std::mt19937_64 rng(1000 + ++case_no);
+        const auto truth = random_truth(rng, truth_kind, 1075.0, offset, ratio);
+        const auto s = make_samples(truth, 400, 0.0, rng);
+        for (ModelKind model : {ModelKind::kOffset, ModelKind::kDiagonal, ModelKind::kFull}) {
+          if (static_cast<int>(model) < static_cast<int>(truth_kind)) continue;  // cannot cover
+          const auto r = fit(s, model);
+          ASSERT_TRUE(core::usable(r.status)) << case_no;
+          EXPECT_EQ(r.calibration.model, model);
+          EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength, 1e-9)
+              << "case " << case_no << " model " << core::to_string(model);
+          EXPECT_LT(rel_err(r.calibration.soft_iron, truth.soft_iron), 1e-9) << case_no;
+          EXPECT_NEAR(r.calibration.field_strength, truth.field_strength, 1e-9 * 1075.0);
+        }
+      }
+    }
+  }
+}
+
+// Residuals r_i(theta) = |W (x_i - b)| - 1 with theta = [b, w00 w11 w22 w12 w02 w01]: the
+// parametrisation of the estimator, written out independently of the library.
+Eigen::VectorXd residuals(const Samples& s, const Eigen::Matrix<double, 9, 1>& th) {
+  Eigen::Matrix3d w;
+  w << th(3), th(8), th(7), th(8), th(4), th(6), th(7), th(6), th(5);
+  Eigen::VectorXd r(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) r(i) = (w * (s[i] - th.head<3>())).norm() - 1.0;
+  return r;
+}
+
+// Cramer-Rao bound for b at the truth, for isotropic raw noise sigma: the inverse Fisher
+// information (J^T diag(1 / var_i) J)^-1 with J differentiated numerically and var_i =
+// sigma^2 |W u_i|^2, the variance of r_i to first order (W u_i is the gradient of |W (x - b)| in
+// x).
+Eigen::Matrix3d hard_iron_covariance(const Calibration<double>& truth, const Samples& clean,
+                                     double sigma) {
+  Eigen::Matrix<double, 9, 1> th;
+  const Eigen::Matrix3d w = truth.soft_iron / truth.field_strength;
+  th << truth.hard_iron, w(0, 0), w(1, 1), w(2, 2), w(1, 2), w(0, 2), w(0, 1);
+  Eigen::MatrixXd j(clean.size(), 9);
+  for (int k = 0; k < 9; ++k) {
+    const double h = 1e-6 * std::max(1.0, std::abs(th(k)));
+    Eigen::Matrix<double, 9, 1> tp = th, tm = th;
+    tp(k) += h;
+    tm(k) -= h;
+    j.col(k) = (residuals(clean, tp) - residuals(clean, tm)) / (2 * h);
+  }
+  Eigen::VectorXd var(clean.size());
+  for (std::size_t i = 0; i < clean.size(); ++i) {
+    const Eigen::Vector3d y = w * (clean[i] - truth.hard_iron);
+    var(i) = sigma * sigma * (w * y.normalized()).squaredNorm();
+  }
+  const Eigen::MatrixXd fisher = j.transpose() * var.cwiseInverse().asDiagonal() * j;
+  return fisher.inverse().topLeftCorner<3, 3>();
+}
+
+TEST(MlFit, NoisyHardIronErrorMatchesItsStatisticalExpectation) {
+  // N = 1000, 1 % noise, random orientations. The normalised squared error e^T C^-1 e of b is
+  // chi-square with 3 degrees of freedom when the estimator reaches its predicted covariance C:
+  // its mean over 20 seeds must be near 3, and no seed may exceed the 0.9999 quantile (21.1).
+  double sum = 0;
+  const int seeds = 20;
+  for (int seed = 0; seed < seeds; ++seed) {
+    std::mt19937_64 rng(2000 + seed);
+    const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 3.0, 1.5);
+    const double sigma = 0.01 * 50.0;
+    std::mt19937_64 rng_dirs(3000 + seed), rng_noise(4000 + seed);
+    const Samples clean = make_samples(truth, 1000, 0.0, rng_dirs);
+    Samples noisy = clean;
+    std::normal_distribution<double> nd;
+    for (auto& x : noisy) x += sigma * Eigen::Vector3d(nd(rng_noise), nd(rng_noise), nd(rng_noise));
+    const auto r = fit(noisy, ModelKind::kFull);
+    ASSERT_EQ(r.status, core::FitStatus::kConverged);
+    const Eigen::Vector3d e = r.calibration.hard_iron - truth.hard_iron;
+    const Eigen::Matrix3d cov = hard_iron_covariance(truth, clean, sigma);
+    const double d2 = e.dot(cov.ldlt().solve(e));
+    EXPECT_LT(d2, 21.1) << "seed " << seed;
+    sum += d2;
+  }
+  const double mean = sum / seeds;
+  EXPECT_GT(mean, 1.5);
+  EXPECT_LT(mean, 4.5);
+}
+
+TEST(MlFit, AtLeastTwiceAsAccurateAsTheAlgebraicFitUnderLimitedTilt) {
+  double sq_ml = 0, sq_alg = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    std::mt19937_64 rng(5000 + seed);
+    const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 3.0, 1.5);
+    const Samples s = make_samples(truth, 1000, 0.5, rng, Coverage::kCapped45);
+    const auto ml = fit(s, ModelKind::kFull);
+    const auto alg = core::fit_ellipsoid<double>(std::span<const Eigen::Vector3d>(s));
+    ASSERT_EQ(ml.status, core::FitStatus::kConverged);
+    ASSERT_EQ(alg.status, core::FitStatus::kConverged);
+    sq_ml += (ml.calibration.hard_iron - truth.hard_iron).squaredNorm();
+    sq_alg += (alg.calibration.hard_iron - truth.hard_iron).squaredNorm();
+  }
+  const double rmse_ml = std::sqrt(sq_ml / 20), rmse_alg = std::sqrt(sq_alg / 20);
+  EXPECT_LT(2.0 * rmse_ml, rmse_alg) << "ml " << rmse_ml << " ellipsoid " << rmse_alg;
+}
+
+class MlProperty : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::mt19937_64 rng(77);
+    truth_ = random_truth(rng, ModelKind::kFull, 1075.0, 4.0, 2.0);
+    samples_ = make_samples(truth_, 600, 10.0, rng);
+    base_ = fit(samples_, ModelKind::kFull);
+    ASSERT_EQ(base_.status, core::FitStatus::kConverged);
+  }
+  Calibration<double> truth_;
+  Samples samples_;
+  core::MlFitSummary<double> base_;
+};
+
+TEST_F(MlProperty, TranslationMovesTheOffset) {
+  const Eigen::Vector3d t(12345.0, -678.0, 90.0);
+  Samples moved = samples_;
+  for (auto& x : moved) x += t;
+  const auto r = fit(moved, ModelKind::kFull);
+  ASSERT_EQ(r.status, core::FitStatus::kConverged);
+  EXPECT_LT((r.calibration.hard_iron - (base_.calibration.hard_iron + t)).norm() / 1075.0, 1e-8);
+  EXPECT_LT(rel_err(r.calibration.soft_iron, base_.calibration.soft_iron), 1e-8);
+}
+
+TEST_F(MlProperty, RotationConjugatesTheSoftIron) {
+  std::mt19937_64 rng(78);
+  const Eigen::Matrix3d rot = random_rotation(rng);
+  Samples rotated = samples_;
+  for (auto& x : rotated) x = rot * x;
+  const auto r = fit(rotated, ModelKind::kFull);
+  ASSERT_EQ(r.status, core::FitStatus::kConverged);
+  EXPECT_LT((r.calibration.hard_iron - rot * base_.calibration.hard_iron).norm() / 1075.0, 1e-8);
+  EXPECT_LT(rel_err(r.calibration.soft_iron, rot * base_.calibration.soft_iron * rot.transpose()),
+            1e-8);
+  EXPECT_NEAR(r.calibration.field_strength, base_.calibration.field_strength, 1e-8 * 1075.0);
+}
+
+TEST_F(MlProperty, ScalingScalesOffsetAndField) {
+  const double k = 1e-3;  // counts to some other unit
+  Samples scaled = samples_;
+  for (auto& x : scaled) x *= k;
+  const auto r = fit(scaled, ModelKind::kFull);
+  ASSERT_EQ(r.status, core::FitStatus::kConverged);
+  EXPECT_LT(rel_err(r.calibration.hard_iron, k * base_.calibration.hard_iron), 1e-8);
+  EXPECT_NEAR(r.calibration.field_strength, k * base_.calibration.field_strength,
+              1e-8 * k * 1075.0);
+  EXPECT_LT(rel_err(r.calibration.soft_iron, base_.calibration.soft_iron), 1e-8);
+}
+
+TEST_F(MlProperty, RescaledFieldStrength) {
+  const auto c = base_.calibration.rescaled_to(50.0);
+  const auto res = core::residual_stats<double>(c, std::span<const Eigen::Vector3d>(samples_));
+  const auto res0 =
+      core::residual_stats<double>(base_.calibration, std::span<const Eigen::Vector3d>(samples_));
+  EXPECT_NEAR(res.rms_percent, res0.rms_percent, 1e-9);
+  EXPECT_NEAR((c.apply(samples_[0])).norm(), 50.0, 50.0 * 0.05);
+}
+
+TEST(MlFit, FloatInstantiationIsAccurate) {
+  std::mt19937_64 rng(90);
+  const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 3.0, 1.5);
+  const Samples s = make_samples(truth, 500, 0.0, rng);
+  std::vector<Eigen::Vector3f> sf;
+  for (const auto& x : s) sf.push_back(x.cast<float>());
+  core::MlFitOptions<float> o;
+  const auto r = core::fit_ml<float>(std::span<const Eigen::Vector3f>(sf), o);
+  ASSERT_TRUE(core::usable(r.status)) << core::to_string(r.status);
+  EXPECT_LT((r.calibration.hard_iron.cast<double>() - truth.hard_iron).norm() / 50.0, 1e-4);
+}
+
+TEST(MlFit, RefusesDegenerateData) {
+  Samples circle;
+  for (int i = 0; i < 200; ++i) {
+    const double t = 2 * M_PI * i / 200;
+    circle.emplace_back(30 + 50 * std::cos(t), -20 + 50 * std::sin(t), 40);
+  }
+  EXPECT_FALSE(core::usable(fit(circle, ModelKind::kFull).status));
+  EXPECT_EQ(fit(Samples(5, Eigen::Vector3d(1, 2, 3)), ModelKind::kFull).status,
+            core::FitStatus::kTooFewSamples);
+}
+
+}  // namespace
+}  // namespace magcal::test

@@ -1,0 +1,79 @@
+// The firmware-tier contract: streaming updates and batch fits over a caller's buffer never touch
+// the heap. Compiled with EIGEN_RUNTIME_NO_MALLOC (core sources included), so any Eigen allocation
+// while it is disallowed fails an assertion and aborts the test.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+
+#include "magcal/core/ellipsoid_fit.hpp"
+#include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/minmax.hpp"
+#include "magcal/core/ml_fit.hpp"
+#include "magcal/core/residuals.hpp"
+#include "magcal/core/sphere_fit.hpp"
+
+namespace {
+
+using magcal::core::Vector3;
+
+// Points on an ellipsoid without any library help (no allocation either).
+template <typename Scalar>
+std::array<Vector3<Scalar>, 256> ellipsoid_points() {
+  std::array<Vector3<Scalar>, 256> pts;
+  for (int i = 0; i < 256; ++i) {
+    const double z = -1.0 + (2.0 * i + 1.0) / 256.0, t = 2.399963229728653 * i;
+    const double r = std::sqrt(1.0 - z * z);
+    pts[i] = Vector3<Scalar>(Scalar(300 + 40 * r * std::cos(t)),
+                             Scalar(-100 + 55 * r * std::sin(t)), Scalar(50 + 48 * z));
+  }
+  return pts;
+}
+
+struct NoMalloc {
+  NoMalloc() { Eigen::internal::set_is_malloc_allowed(false); }
+  ~NoMalloc() { Eigen::internal::set_is_malloc_allowed(true); }
+};
+
+template <typename Scalar>
+void run_all() {
+  const auto pts = ellipsoid_points<Scalar>();
+  const std::span<const Vector3<Scalar>> span(pts.data(), pts.size());
+  NoMalloc guard;
+  magcal::core::EllipsoidRls<Scalar> rls;
+  magcal::core::MinMaxCalibrator<Scalar> mm;
+  for (const auto& p : pts) {
+    rls.update(p);
+    mm.update(p);
+  }
+  EXPECT_TRUE(magcal::core::usable(rls.result().status));
+  EXPECT_TRUE(magcal::core::usable(mm.result().status));
+  const auto sphere = magcal::core::fit_sphere_newton<Scalar>(span);
+  EXPECT_TRUE(magcal::core::usable(sphere.status));
+  const auto ell = magcal::core::fit_ellipsoid<Scalar>(span);
+  EXPECT_TRUE(magcal::core::usable(ell.status));
+  const auto ml = magcal::core::fit_ml<Scalar>(span);
+  EXPECT_TRUE(magcal::core::usable(ml.status));
+  const auto res = magcal::core::residual_stats<Scalar>(ml.calibration, span);
+  EXPECT_LT(res.rms_percent, Scalar(0.1));
+}
+
+TEST(CoreNoMalloc, DoubleStreamingAndBatch) {
+  run_all<double>();
+}
+TEST(CoreNoMalloc, FloatStreamingAndBatch) {
+  run_all<float>();
+}
+
+TEST(CoreNoMallocDeathTest, TheTrapWorks) {
+  // Proves the check above can fail: a dynamic-size Eigen matrix allocated while trapped aborts.
+  EXPECT_DEATH(
+      {
+        NoMalloc guard;
+        Eigen::MatrixXd m(50, 50);
+        m.setZero();
+      },
+      "");
+}
+
+}  // namespace
