@@ -57,7 +57,7 @@ if(MAGCAL_BUILD_DESKTOP)
   set_target_properties(magcal_io PROPERTIES EXPORT_NAME io OUTPUT_NAME magcal_io)
   target_include_directories(magcal_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:include>)
-  target_link_libraries(magcal_io PUBLIC magcal::core PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
+  target_link_libraries(magcal_io PUBLIC magcal::core nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
   target_compile_options(magcal_io PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
 
   add_executable(magcal

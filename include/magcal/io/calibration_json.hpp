@@ -1,0 +1,98 @@
+// magcal/io/calibration_json.hpp - the calibration file: writing it and reading it back, checked.
+//
+// The file (version 1; keys in this order when written, more keys allowed):
+//
+//     {
+//       "format": "magcal-calibration",
+//       "version": 1,
+//       "model": "full",                      // core::to_string(ModelKind): offset|diagonal|full
+//       "method": "ml",                       // ml|minmax|sphere-newton|ellipsoid-rls|ellipsoid
+//       "hard_iron": [bx, by, bz],            // b, input units, SUBTRACTED: m_cal = W (m_raw - b)
+//       "soft_iron": [[w00, w01, w02], [w10, w11, w12], [w20, w21, w22]],   // W, row-major, SPD
+//       "field_strength": F,                  // expected |m_cal|, > 0
+//       "units": "uT",                        // optional: the input's units, when known
+//       "quality": {"samples": N, "rms_residual": r, "rms_residual_percent": p,
+//                   "residual_std": s, "residual_std_percent": sp, "residual_max": mx,
+//                   "iterations": k, "status": "converged"},
+//       ...                                   // any further keys (CalibrationRecord::extra)
+//     }
+//
+// Numbers are written in the shortest form that reads back to the identical double.
+//
+// Loading checks everything a program needs before it applies the calibration: the format tag,
+// the version, the model name, b (3 finite numbers), W (3x3 finite, symmetric to 1e-9 of its
+// Frobenius norm, positive definite) and F (finite, > 0). "quality" is optional (missing -> the
+// defaults below); "method" and "units" are optional strings. Any failure is a CalibrationError
+// whose what() names the file, says what was found and what was expected, and what to do.
+#pragma once
+
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "magcal/core/calibration.hpp"
+#include "magcal/io/input_error.hpp"
+
+namespace magcal::io {
+
+/// A calibration file that cannot be read or is not a valid magcal calibration. It is an
+/// InputError (what() = "FILE[:LINE:COL]: message"; LINE:COL only for JSON syntax errors, where
+/// COL is the 1-based character column), hence also a std::runtime_error.
+class CalibrationError : public InputError {
+ public:
+  /// An error about the file as a whole.
+  CalibrationError(std::string file, std::string message)
+      : InputError(std::move(file), 0, 0, std::move(message)) {}
+  /// An error at a place in the text (1-based line and column).
+  CalibrationError(std::string file, std::size_t line, std::size_t column, std::string message)
+      : InputError(std::move(file), line, column, std::move(message)) {}
+};
+
+/// The "format" tag and the one "version" this magcal reads and writes.
+inline constexpr std::string_view kCalibrationFormat = "magcal-calibration";
+inline constexpr int kCalibrationVersion = 1;
+
+/// The fields of "quality": how well the calibration fits the samples it came from.
+struct CalibrationQuality {
+  std::size_t samples = 0;
+  double rms_residual = 0;          ///< RMS of |m_cal| - F, in the units of F.
+  double rms_residual_percent = 0;  ///< rms_residual / F * 100.
+  double residual_std = 0;          ///< Standard deviation of |m_cal| - F.
+  double residual_std_percent = 0;  ///< residual_std / F * 100.
+  double residual_max = 0;          ///< max ||m_cal| - F|.
+  int iterations = 0;
+  std::string status = "converged";  ///< core::to_string(FitStatus) of the fit.
+};
+
+/// Everything a calibration file holds.
+struct CalibrationRecord {
+  core::Calibration<double> calibration;
+  std::string method;  ///< "ml", "minmax", "sphere-newton", "ellipsoid-rls", "ellipsoid".
+  CalibrationQuality quality;
+  std::string units;  ///< The input's units if known ("uT", "gauss", ...); "" = unknown (omitted).
+  /// Further top-level keys (e.g. "model_selection", "input"), written as they are after the
+  /// known keys; on load, every unknown top-level key lands here. Keys that collide with the
+  /// known ones are ignored when writing. Must be a JSON object.
+  nlohmann::json extra = nlohmann::json::object();
+};
+
+/// The record as a JSON object (nlohmann::json sorts keys; to_json_string keeps the file order).
+nlohmann::json to_json(const CalibrationRecord& record);
+
+/// The record as the text of a calibration file, keys in the order documented above.
+/// pretty: 2-space indent, arrays of numbers on one line, soft_iron one row per line, and a
+/// final newline. Otherwise one compact line without a newline.
+/// A non-finite number (NaN, inf) is written as null, which load_calibration rejects.
+std::string to_json_string(const CalibrationRecord& record, bool pretty = true);
+
+/// Parses and checks the text of a calibration file; `display_name` names it in messages.
+/// Throws CalibrationError.
+CalibrationRecord parse_calibration(std::string_view text, const std::string& display_name);
+
+/// Reads and checks the calibration file at `path` ("-" reads standard input, named "<stdin>").
+/// Throws CalibrationError, also when the file cannot be read (with the system's reason).
+CalibrationRecord load_calibration(const std::string& path);
+
+}  // namespace magcal::io

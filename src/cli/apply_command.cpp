@@ -1,0 +1,107 @@
+// magcal apply: calibrated samples as CSV (mx,my,mz,norm), streaming.
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+
+#include "commands.hpp"
+#include "magcal/io/atomic_file.hpp"
+#include "magcal/io/calibration_json.hpp"
+#include "magcal/io/input_error.hpp"
+#include "magcal/io/sample_reader.hpp"
+
+namespace magcal::cli {
+namespace {
+
+struct ApplyArgs {
+  std::string calibration;
+  std::string input = "-";
+  std::string output;
+  std::string columns, axes;
+  bool skip_bad_rows = false;
+};
+
+int run_apply(const ApplyArgs& a) {
+  io::CalibrationRecord rec;
+  try {
+    rec = io::load_calibration(a.calibration);
+  } catch (const std::runtime_error& e) {
+    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    return kExitInput;
+  }
+  io::ReaderOptions ro;
+  ro.columns = a.columns;
+  ro.skip_bad_rows = a.skip_bad_rows;
+  try {
+    if (!a.axes.empty()) ro.axes = io::AxisRemap::parse(a.axes);
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    return kExitUsage;
+  }
+  std::optional<io::AtomicFileWriter> file;
+  std::FILE* out = stdout;
+  try {
+    if (!a.output.empty()) {
+      file.emplace(a.output);
+      out = file->stream();
+    }
+    io::SampleReader reader(a.input, ro);
+    io::Row row;
+    bool header = false;
+    while (reader.next(row)) {
+      if (!header) {
+        std::fputs("mx,my,mz,norm\n", out);
+        header = true;
+      }
+      const Eigen::Vector3d m = rec.calibration.apply(row.mag);
+      fmt::print(out, "{:.9g},{:.9g},{:.9g},{:.9g}\n", m.x(), m.y(), m.z(), m.norm());
+      if (std::ferror(out)) break;
+    }
+    if (std::fflush(out) != 0 || std::ferror(out)) {
+      if (errno == EPIPE) return kExitOk;  // the reader went away (| head): not an error
+      fmt::print(stderr, "magcal apply: error: writing {}: {}\n",
+                 a.output.empty() ? "<stdout>" : a.output, std::strerror(errno));
+      return kExitOutput;
+    }
+    if (file) file->commit();
+  } catch (const io::InputError& e) {
+    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    return kExitInput;
+  } catch (const std::system_error& e) {
+    if (e.code().value() == EPIPE) return kExitOk;  // the reader went away (| head)
+    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    return kExitOutput;
+  } catch (const std::runtime_error& e) {
+    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    return kExitOutput;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_apply_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<ApplyArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "apply",
+      "Apply a calibration: m_cal = W (m_raw - b) for every sample, written as CSV with the\n"
+      "columns mx,my,mz,norm (standard output, or --output written atomically).");
+  cmd->add_option("-c,--calibration", args->calibration, "Calibration JSON from 'magcal fit -o'")
+      ->required();
+  cmd->add_option("file", args->input, "Input file, or - for standard input")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", args->output, "Write the CSV here instead of standard output");
+  cmd->add_option("--columns", args->columns, "Magnetometer columns (names or 1-based indices)");
+  cmd->add_option("--axes", args->axes,
+                  "Axis remap, as given to 'magcal fit' (the calibration's frame)");
+  cmd->add_flag("--skip-bad-rows", args->skip_bad_rows, "Skip and count unreadable rows");
+  cmd->callback([args, exit_code]() { *exit_code = run_apply(*args); });
+}
+
+}  // namespace magcal::cli

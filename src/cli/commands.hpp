@@ -1,0 +1,23 @@
+// The magcal subcommands and the exit codes they share (docs/cli.md lists them).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace magcal::cli {
+
+/// Exit codes. Stable: scripts depend on them.
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitInternal = 1,  ///< a bug: an unexpected exception
+  kExitUsage = 2,     ///< bad command line
+  kExitInput = 3,     ///< unreadable input: file, row, header, calibration JSON
+  kExitRefused = 4,   ///< the data cannot support the requested calibration
+  kExitOutput = 5,    ///< an output could not be written (previous file left untouched)
+};
+
+/// Registers `fit`; its callback stores the command's exit code in *exit_code.
+void add_fit_command(CLI::App& app, int* exit_code);
+/// Registers `apply`.
+void add_apply_command(CLI::App& app, int* exit_code);
+
+}  // namespace magcal::cli

@@ -1,0 +1,240 @@
+// magcal fit: read samples, fit a calibration, report it, optionally save it.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "commands.hpp"
+#include "magcal/core/residuals.hpp"
+#include "magcal/io/atomic_file.hpp"
+#include "magcal/io/calibration_json.hpp"
+#include "magcal/io/input_error.hpp"
+#include "magcal/io/sample_reader.hpp"
+#include "methods.hpp"
+
+namespace magcal::cli {
+namespace {
+
+struct FitArgs {
+  std::string input = "-";
+  std::string method = "ml";
+  FitSettings settings;
+  double field_strength = 0;
+  std::string columns, axes;
+  bool skip_bad_rows = false;
+  std::string output;
+  bool json = false;
+  bool compare = false;
+  bool quiet = false;
+};
+
+io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
+                                  const io::ReaderInfo& info, const std::string& input) {
+  io::CalibrationRecord rec;
+  rec.calibration = run.calibration;
+  rec.method = run.method;
+  const auto res = core::residual_stats<double>(run.calibration, samples);
+  rec.quality.samples = res.samples;
+  rec.quality.rms_residual = res.rms;
+  rec.quality.rms_residual_percent = res.rms_percent;
+  rec.quality.residual_std = res.std_dev;
+  rec.quality.residual_std_percent = res.std_percent;
+  rec.quality.residual_max = res.max_abs;
+  rec.quality.iterations = run.iterations;
+  rec.quality.status = core::to_string(run.status);
+  rec.extra = run.extra;
+  rec.extra["input"] = {
+      {"file", input == "-" ? "<stdin>" : input},
+      {"columns", {info.mag_column_names[0], info.mag_column_names[1], info.mag_column_names[2]}}};
+  return rec;
+}
+
+std::string matrix_rows(const Eigen::Matrix3d& w, const char* indent) {
+  std::string out;
+  for (int i = 0; i < 3; ++i)
+    out += fmt::format("{}[{:12.6f} {:12.6f} {:12.6f} ]\n", i == 0 ? "" : indent, w(i, 0), w(i, 1),
+                       w(i, 2));
+  return out;
+}
+
+void print_text(const io::CalibrationRecord& rec, const MethodRun& run) {
+  const auto& c = rec.calibration;
+  const auto& q = rec.quality;
+  fmt::print("method          {}\n", rec.method);
+  fmt::print("model           {}\n", core::to_string(c.model));
+  if (!run.note.empty()) fmt::print("                ({})\n", run.note);
+  fmt::print("hard iron b     [{:.6g}, {:.6g}, {:.6g}]   (input units, subtracted)\n",
+             c.hard_iron.x(), c.hard_iron.y(), c.hard_iron.z());
+  fmt::print("soft iron W     {}", matrix_rows(c.soft_iron, "                "));
+  fmt::print("field strength  {:.6g}   (|m_cal| = W (m_raw - b))\n", c.field_strength);
+  fmt::print("residual        rms {:.4g} ({:.3f} % of F), std {:.4g} ({:.3f} %), max {:.4g}\n",
+             q.rms_residual, q.rms_residual_percent, q.residual_std, q.residual_std_percent,
+             q.residual_max);
+  fmt::print("samples         {}\n", q.samples);
+  fmt::print("iterations      {}, status {}\n", q.iterations, q.status);
+}
+
+void print_compare(std::span<const Eigen::Vector3d> samples, const FitArgs& a) {
+  fmt::print("{:<14} {:<9} {:>34} {:>11} {:>9} {:>9} {:>5}  {}\n", "method", "model", "hard iron b",
+             "F", "rms %", "std %", "iter", "status");
+  for (const auto& name : method_names()) {
+    const MethodRun run = run_method(name, samples, a.settings);
+    if (!core::usable(run.status)) {
+      fmt::print("{:<14} {:<9} {:>34} {:>11} {:>9} {:>9} {:>5}  {}\n", name, "-", "-", "-", "-",
+                 "-", run.iterations, core::to_string(run.status));
+      continue;
+    }
+    const auto res = core::residual_stats<double>(run.calibration, samples);
+    const auto& b = run.calibration.hard_iron;
+    fmt::print("{:<14} {:<9} {:>34} {:>11.5g} {:>9.3f} {:>9.3f} {:>5}  {}\n", name,
+               core::to_string(run.calibration.model),
+               fmt::format("[{:.5g}, {:.5g}, {:.5g}]", b.x(), b.y(), b.z()),
+               run.calibration.field_strength, res.rms_percent, res.std_percent, run.iterations,
+               core::to_string(run.status));
+  }
+}
+
+int run_fit(FitArgs a) {
+  io::ReaderOptions ro;
+  ro.columns = a.columns;
+  ro.skip_bad_rows = a.skip_bad_rows;
+  try {
+    if (!a.axes.empty()) ro.axes = io::AxisRemap::parse(a.axes);
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    return kExitUsage;
+  }
+  if (a.field_strength != 0) {
+    if (!(a.field_strength > 0) || !std::isfinite(a.field_strength)) {
+      fmt::print(stderr, "magcal fit: error: --field-strength must be a positive number, got {}\n",
+                 a.field_strength);
+      return kExitUsage;
+    }
+    a.settings.field_strength = a.field_strength;
+  }
+  if (!(a.settings.forgetting_factor > 0 && a.settings.forgetting_factor <= 1)) {
+    fmt::print(stderr, "magcal fit: error: --forgetting-factor must be in (0, 1], got {}\n",
+               a.settings.forgetting_factor);
+    return kExitUsage;
+  }
+
+  std::vector<Eigen::Vector3d> samples;
+  io::ReaderInfo info;
+  try {
+    samples = io::read_magnetometer(a.input, ro, &info);
+  } catch (const io::InputError& e) {
+    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    return kExitInput;
+  }
+  const std::string display = a.input == "-" ? "<stdin>" : a.input;
+  if (!a.quiet) {
+    fmt::print(stderr, "magcal fit: read {} samples from {} (columns {}, {}, {}", samples.size(),
+               display, info.mag_column_names[0], info.mag_column_names[1],
+               info.mag_column_names[2]);
+    if (info.preamble_lines > 0)
+      fmt::print(stderr, "; skipped {} preamble line{}", info.preamble_lines,
+                 info.preamble_lines == 1 ? "" : "s");
+    if (info.bad_rows_skipped > 0)
+      fmt::print(stderr, "; skipped {} unreadable row{} (first at line {})", info.bad_rows_skipped,
+                 info.bad_rows_skipped == 1 ? "" : "s", info.first_bad_line);
+    fmt::print(stderr, ")\n");
+  }
+  const std::span<const Eigen::Vector3d> span(samples);
+
+  try {
+    if (a.compare) {
+      print_compare(span, a);
+      return kExitOk;
+    }
+    const MethodRun run = run_method(a.method, span, a.settings);
+    if (!core::usable(run.status)) {
+      fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", core::to_string(run.status), display,
+                 refusal_reason(run, samples.size()));
+      return kExitRefused;
+    }
+    if (run.status == core::FitStatus::kMaxIterations)
+      fmt::print(stderr,
+                 "magcal fit: warning: stopped at the iteration limit ({}) before the stopping "
+                 "rule was met; raise --max-iterations\n",
+                 run.iterations);
+    const io::CalibrationRecord rec = make_record(run, span, info, a.input);
+    if (!a.output.empty()) {
+      try {
+        io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
+      } catch (const std::runtime_error& e) {
+        fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+        return kExitOutput;
+      }
+    }
+    if (a.json) {
+      fmt::print("{}\n", io::to_json_string(rec));
+    } else {
+      print_text(rec, run);
+      if (!a.output.empty()) fmt::print("written to      {}\n", a.output);
+    }
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    return kExitUsage;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_fit_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<FitArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "fit",
+      "Fit a calibration to raw magnetometer samples.\n\n"
+      "Input: CSV, TSV, semicolon or whitespace separated; a header row is recognised by names\n"
+      "such as mx,my,mz / mag_x / magX / 'Magnetometer X (uT)' (or x,y,z); headerless 3-column\n"
+      "files are x,y,z. Leading preamble lines, '#' comments and blank lines are skipped.\n\n"
+      "Methods: ml (default; maximum-likelihood geometric fit, Levenberg-Marquardt),\n"
+      "ellipsoid (algebraic, full soft iron), ellipsoid-rls (the seed's recursive least\n"
+      "squares, axis-aligned), sphere-newton (hard iron only, Gauss-Newton), minmax (per-axis\n"
+      "extremes). Exit codes: 0 ok, 2 usage, 3 bad input, 4 refused (data cannot support the\n"
+      "fit; the message says why), 5 output not written.");
+  cmd->add_option("file", args->input, "Input file, or - for standard input")
+      ->capture_default_str();
+  cmd->add_option("-m,--method", args->method, "Fitting method")
+      ->check(CLI::IsMember(method_names()))
+      ->capture_default_str();
+  cmd->add_option("--model", args->settings.model,
+                  "ml model: auto (smallest model the data support, by BIC), offset (W = I),\n"
+                  "diagonal, full (symmetric 3x3)")
+      ->check(CLI::IsMember({"auto", "offset", "diagonal", "full"}))
+      ->capture_default_str();
+  cmd->add_option("-F,--field-strength", args->field_strength,
+                  "Scale W so that |m_cal| = F (e.g. 50 for uT, 1 for unit vectors); default:\n"
+                  "det(W) = 1 and F in the input's units");
+  cmd->add_flag("--fix-radius", args->settings.fix_radius,
+                "sphere-newton: hold the radius at --field-strength instead of fitting it");
+  cmd->add_option("--max-iterations", args->settings.max_iterations,
+                  "Iteration limit of sphere-newton and ml (default 50 and 100)");
+  cmd->add_option("--tolerance", args->settings.tolerance,
+                  "Stop when the update norm falls below this (normalised units, about the\n"
+                  "field radius = 1; default 100 x machine epsilon)");
+  cmd->add_option("--forgetting-factor", args->settings.forgetting_factor,
+                  "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
+      ->capture_default_str();
+  cmd->add_option("--columns", args->columns,
+                  "Magnetometer columns: three header names or 1-based indices, e.g.\n"
+                  "mag_x,mag_y,mag_z or 3,4,5");
+  cmd->add_option("--axes", args->axes,
+                  "Remap sensor axes: the i-th item names the input axis (with sign) that\n"
+                  "becomes axis i, e.g. x,-y,-z. The calibration is in the remapped frame.");
+  cmd->add_flag("--skip-bad-rows", args->skip_bad_rows,
+                "Skip and count unreadable rows instead of stopping at the first");
+  cmd->add_option("-o,--output", args->output,
+                  "Write the calibration JSON here (atomically: a failed run leaves an existing\n"
+                  "file untouched)");
+  cmd->add_flag("--json", args->json, "Print the calibration as JSON instead of text");
+  cmd->add_flag("--compare", args->compare, "Run every method and print a comparison table");
+  cmd->add_flag("-q,--quiet", args->quiet, "No notices on standard error");
+  cmd->callback([args, exit_code]() { *exit_code = run_fit(*args); });
+}
+
+}  // namespace magcal::cli

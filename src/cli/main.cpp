@@ -1,0 +1,42 @@
+// magcal: magnetometer calibration from the command line.
+#include <fmt/format.h>
+
+#include <csignal>
+#include <cstdio>
+#include <exception>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  // A closed pipe (magcal apply ... | head) ends the program quietly through a failed write
+  // instead of a signal.
+  std::signal(SIGPIPE, SIG_IGN);
+  CLI::App app{
+      "magcal calibrates magnetometers (hard and soft iron) and turns them into a compass.\n\n"
+      "  magcal fit data.csv                  fit the default model (ml, model chosen by BIC)\n"
+      "  magcal fit data.csv --compare        every method side by side\n"
+      "  magcal fit data.csv -o cal.json      save the calibration (written atomically)\n"
+      "  magcal apply -c cal.json data.csv    calibrated samples as CSV\n\n"
+      "Model: m_cal = W (m_raw - b), b subtracted, W symmetric positive definite, det(W) = 1\n"
+      "unless --field-strength rescales it. Run 'magcal SUBCOMMAND --help' for details.",
+      "magcal"};
+  app.require_subcommand(1);
+  int exit_code = magcal::cli::kExitOk;
+  magcal::cli::add_fit_command(app, &exit_code);
+  magcal::cli::add_apply_command(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    fmt::print(stderr, "magcal: error: {}\nRun 'magcal --help' for usage.\n", e.what());
+    return magcal::cli::kExitUsage;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "magcal: internal error: {}\n", e.what());
+    return magcal::cli::kExitInternal;
+  }
+  return exit_code;
+}

@@ -1,0 +1,162 @@
+#include "methods.hpp"
+
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+#include "magcal/core/ellipsoid_fit.hpp"
+#include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/minmax.hpp"
+#include "magcal/core/ml_fit.hpp"
+#include "magcal/core/model_selection.hpp"
+#include "magcal/core/sphere_fit.hpp"
+
+namespace magcal::cli {
+
+using core::FitStatus;
+using core::ModelKind;
+
+const std::vector<std::string>& method_names() {
+  static const std::vector<std::string> names = {"minmax", "sphere-newton", "ellipsoid-rls",
+                                                 "ellipsoid", "ml"};
+  return names;
+}
+
+namespace {
+
+ModelKind parse_model(const std::string& m) {
+  if (m == "offset") return ModelKind::kOffset;
+  if (m == "diagonal") return ModelKind::kDiagonal;
+  if (m == "full") return ModelKind::kFull;
+  throw std::invalid_argument(
+      fmt::format("unknown model '{}': expected auto, offset, diagonal or full", m));
+}
+
+MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s) {
+  core::MlFitOptions<double> o;
+  if (s.max_iterations > 0) o.max_iterations = s.max_iterations;
+  if (s.tolerance > 0) o.step_tolerance = s.tolerance;
+  MethodRun run;
+  run.method = "ml";
+  if (s.model != "auto") {
+    o.model = parse_model(s.model);
+    const auto r = core::fit_ml(samples, o);
+    run.calibration = r.calibration;
+    run.status = r.status;
+    run.iterations = r.iterations;
+    return run;
+  }
+  const auto sel = core::fit_ml_auto(samples, o);
+  if (!sel.ok) {
+    // Report the failure of the largest model that could not be fitted, or the smallest's.
+    run.status = sel.fits[0].status;
+    for (const auto& f : sel.fits)
+      if (!core::usable(f.status)) run.status = f.status;
+    return run;
+  }
+  const auto& best = sel.best();
+  run.calibration = best.calibration;
+  run.status = best.status;
+  run.iterations = best.iterations;
+  nlohmann::json bic = nlohmann::json::object();
+  std::string parts;
+  for (int m = 0; m < 3; ++m) {
+    const char* name = core::to_string(static_cast<ModelKind>(m));
+    if (core::usable(sel.fits[m].status)) {
+      bic[name] = sel.bic[m];
+      parts += fmt::format("{}{} {:.1f}", parts.empty() ? "" : ", ", name, sel.bic[m]);
+    } else {
+      bic[name] = nullptr;
+      parts += fmt::format("{}{} failed ({})", parts.empty() ? "" : ", ", name,
+                           core::to_string(sel.fits[m].status));
+    }
+  }
+  run.note = fmt::format(
+      "model auto chose {}: lowest Bayesian information criterion N ln(RSS/N) + k ln N ({})",
+      core::to_string(sel.chosen), parts);
+  run.extra["model_selection"] = {
+      {"criterion", "bic"}, {"bic", bic}, {"chosen", core::to_string(sel.chosen)}};
+  return run;
+}
+
+}  // namespace
+
+MethodRun run_method(const std::string& method, std::span<const Eigen::Vector3d> samples,
+                     const FitSettings& s) {
+  MethodRun run;
+  run.method = method;
+  if (method == "ml") {
+    run = run_ml(samples, s);
+  } else if (method == "minmax") {
+    core::MinMaxCalibrator<double> mm;
+    for (const auto& x : samples) mm.update(x);
+    const auto r = mm.result();
+    run.calibration = r.calibration;
+    run.status = r.status;
+  } else if (method == "sphere-newton") {
+    core::SphereFitOptions<double> o;
+    if (s.max_iterations > 0) o.max_iterations = s.max_iterations;
+    if (s.tolerance > 0) o.step_tolerance = s.tolerance;
+    if (s.fix_radius) {
+      if (!s.field_strength)
+        throw std::invalid_argument("--fix-radius needs --field-strength F (the radius to hold)");
+      o.fix_radius = true;
+      o.radius = *s.field_strength;
+    }
+    const auto r = core::fit_sphere_newton(samples, o);
+    run.calibration = r.calibration;
+    run.status = r.status;
+    run.iterations = r.iterations;
+  } else if (method == "ellipsoid-rls") {
+    core::EllipsoidRls<double>::Settings settings;
+    settings.forgetting_factor = s.forgetting_factor;
+    core::EllipsoidRls<double> rls(settings);
+    for (const auto& x : samples) rls.update(x);
+    const auto r = rls.result();
+    run.calibration = r.calibration;
+    run.status = r.status;
+  } else if (method == "ellipsoid") {
+    const auto r = core::fit_ellipsoid(samples);
+    run.calibration = r.calibration;
+    run.status = r.status;
+    if (r.solution == core::EllipsoidSolution::kLiGriffiths)
+      run.note =
+          "the unit-norm algebraic fit was not an ellipsoid; used the Li-Griffiths "
+          "ellipsoid-specific constraint";
+  } else {
+    throw std::invalid_argument(fmt::format(
+        "unknown method '{}': expected one of minmax, sphere-newton, ellipsoid-rls, ellipsoid, ml",
+        method));
+  }
+  if (core::usable(run.status) && s.field_strength && !(s.fix_radius && method == "sphere-newton"))
+    run.calibration = run.calibration.rescaled_to(*s.field_strength);
+  return run;
+}
+
+std::string refusal_reason(const MethodRun& run, std::size_t samples) {
+  switch (run.status) {
+    case FitStatus::kTooFewSamples:
+      return fmt::format(
+          "only {} usable samples: method {} needs more (at least 10 for an ellipsoid). Record "
+          "a few hundred samples while turning the device through all orientations.",
+          samples, run.method);
+    case FitStatus::kDegenerate:
+      return fmt::format(
+          "the samples cannot determine a {} calibration: they are (nearly) identical, lie on a "
+          "line, or lie in one plane (only yaw). Turn the device through all orientations "
+          "(a figure-8 reaching all eight octants) and record again.",
+          run.method);
+    case FitStatus::kNotAnEllipsoid:
+      return "the fitted surface is not an ellipsoid (the data do not fit a hard/soft-iron "
+             "model: too noisy, too little of the sphere covered, or disturbed by a moving "
+             "magnet). Record again with full coverage, away from magnets and motors.";
+    case FitStatus::kNonFinite:
+      return "a sample or an intermediate value is not a finite number.";
+    case FitStatus::kNoProgress:
+      return "the solver could not lower the cost from its start point.";
+    default:
+      return "";
+  }
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,511 @@
+// Calibration file: ordered writer with a compact pretty layout, and a loader that checks every
+// value before anything downstream may apply it.
+#include "magcal/io/calibration_json.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+
+namespace magcal::io {
+namespace {
+
+using ordered_json = nlohmann::ordered_json;
+using json = nlohmann::json;
+
+/// The keys this file format defines; every other top-level key goes to / comes from `extra`.
+constexpr std::array<std::string_view, 9> kKnownKeys = {"format",         "version",   "model",
+                                                        "method",         "hard_iron", "soft_iron",
+                                                        "field_strength", "units",     "quality"};
+
+constexpr std::array<core::ModelKind, 3> kModels = {
+    core::ModelKind::kOffset, core::ModelKind::kDiagonal, core::ModelKind::kFull};
+
+/// Relative tolerance of the symmetry check (of the Frobenius norm of W).
+constexpr double kSymmetryTolerance = 1e-9;
+/// W with smallest/largest eigenvalue at or below this is treated as singular.
+constexpr double kSingularRatio = 1e-12;
+/// A calibration file is a few hundred bytes; refuse to slurp something enormous.
+constexpr std::size_t kMaxFileBytes = std::size_t{16} << 20;
+
+constexpr std::string_view kRefitHint = "fix the file or write it again with magcal fit";
+
+bool is_known_key(std::string_view key) {
+  return std::find(kKnownKeys.begin(), kKnownKeys.end(), key) != kKnownKeys.end();
+}
+
+std::string dump(const ordered_json& v) {
+  return v.dump(-1, ' ', false, nlohmann::detail::error_handler_t::replace);
+}
+
+// ------------------------------------------------------------------------------------------
+// Writing
+
+/// The inline form "[a, b, c]" of an array whose elements are all scalars; "" if it has a
+/// container element.
+std::string inline_array(const ordered_json& v) {
+  std::string s = "[";
+  bool first = true;
+  for (const auto& e : v) {
+    if (e.is_structured()) return {};
+    if (!first) s += ", ";
+    first = false;
+    s += dump(e);
+  }
+  s += ']';
+  return s;
+}
+
+/// nlohmann's dump(2) with short scalar arrays kept on one line.
+void write_pretty(std::string& out, const ordered_json& v, std::size_t indent) {
+  constexpr std::size_t kWidth = 100;
+  if (v.is_object()) {
+    if (v.empty()) {
+      out += "{}";
+      return;
+    }
+    out += "{\n";
+    bool first = true;
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      if (!first) out += ",\n";
+      first = false;
+      out.append(indent + 2, ' ');
+      out += dump(ordered_json(it.key()));
+      out += ": ";
+      write_pretty(out, it.value(), indent + 2);
+    }
+    out += '\n';
+    out.append(indent, ' ');
+    out += '}';
+  } else if (v.is_array()) {
+    if (v.empty()) {
+      out += "[]";
+      return;
+    }
+    const std::string flat = inline_array(v);
+    if (!flat.empty() && indent + flat.size() <= kWidth) {
+      out += flat;
+      return;
+    }
+    out += "[\n";
+    bool first = true;
+    for (const auto& e : v) {
+      if (!first) out += ",\n";
+      first = false;
+      out.append(indent + 2, ' ');
+      write_pretty(out, e, indent + 2);
+    }
+    out += '\n';
+    out.append(indent, ' ');
+    out += ']';
+  } else {
+    out += dump(v);
+  }
+}
+
+ordered_json to_ordered_json(const CalibrationRecord& r) {
+  const auto& c = r.calibration;
+  ordered_json o = ordered_json::object();
+  o["format"] = std::string(kCalibrationFormat);
+  o["version"] = kCalibrationVersion;
+  o["model"] = core::to_string(c.model);
+  o["method"] = r.method;
+  o["hard_iron"] = ordered_json::array({c.hard_iron.x(), c.hard_iron.y(), c.hard_iron.z()});
+  ordered_json w = ordered_json::array();
+  for (int i = 0; i < 3; ++i)
+    w.push_back(ordered_json::array({c.soft_iron(i, 0), c.soft_iron(i, 1), c.soft_iron(i, 2)}));
+  o["soft_iron"] = std::move(w);
+  o["field_strength"] = c.field_strength;
+  if (!r.units.empty()) o["units"] = r.units;
+
+  const auto& q = r.quality;
+  ordered_json qj = ordered_json::object();
+  qj["samples"] = q.samples;
+  qj["rms_residual"] = q.rms_residual;
+  qj["rms_residual_percent"] = q.rms_residual_percent;
+  qj["residual_std"] = q.residual_std;
+  qj["residual_std_percent"] = q.residual_std_percent;
+  qj["residual_max"] = q.residual_max;
+  qj["iterations"] = q.iterations;
+  qj["status"] = q.status;
+  o["quality"] = std::move(qj);
+
+  if (r.extra.is_object()) {
+    for (auto it = r.extra.begin(); it != r.extra.end(); ++it)
+      if (!is_known_key(it.key())) o[it.key()] = ordered_json(it.value());
+  } else if (!r.extra.is_null()) {
+    throw std::invalid_argument(
+        fmt::format("CalibrationRecord::extra must be a JSON object, not {}", r.extra.type_name()));
+  }
+  return o;
+}
+
+// ------------------------------------------------------------------------------------------
+// Loading
+
+[[noreturn]] void fail(const std::string& file, std::string message) {
+  throw CalibrationError(file, std::move(message));
+}
+
+/// A short description of a JSON value for messages: "the string \"abc\"", "null", ...
+std::string describe(const json& v) {
+  std::string text = v.dump(-1, ' ', false, nlohmann::detail::error_handler_t::replace);
+  if (text.size() > 40) text = text.substr(0, 37) + "...";
+  switch (v.type()) {
+    case json::value_t::null:
+      return "null";
+    case json::value_t::boolean:
+      return text;
+    case json::value_t::string:
+      return "the string " + text;
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned:
+    case json::value_t::number_float:
+      return "the number " + text;
+    case json::value_t::array:
+      return v.empty() ? "an empty array" : fmt::format("an array of {} elements", v.size());
+    case json::value_t::object:
+      return v.empty() ? "an empty object" : "an object";
+    default:
+      return v.type_name();
+  }
+}
+
+/// `v` as a finite double; `what` names it in the message ("\"hard_iron\"[1]").
+double finite_number(const std::string& file, const json& v, const std::string& what,
+                     std::string_view expected) {
+  if (!v.is_number())
+    fail(file, fmt::format("{} is {}, expected {}; {}", what, describe(v), expected, kRefitHint));
+  const double x = v.get<double>();
+  if (!std::isfinite(x))
+    fail(file, fmt::format("{} is {} (out of the range of a double), expected {}; {}", what,
+                           x > 0   ? "+infinity"
+                           : x < 0 ? "-infinity"
+                                   : "not a number",
+                           expected, kRefitHint));
+  return x;
+}
+
+const json& required(const std::string& file, const json& root, std::string_view key,
+                     std::string_view expected) {
+  const auto it = root.find(key);
+  if (it == root.end())
+    fail(file, fmt::format("no \"{}\" key, expected {}; {}", key, expected, kRefitHint));
+  return *it;
+}
+
+/// The 1-based line and column of byte offset `pos` in `text`.
+std::pair<std::size_t, std::size_t> line_column(std::string_view text, std::size_t pos) {
+  pos = std::min(pos, text.size());
+  const std::string_view before = text.substr(0, pos);
+  const std::size_t line =
+      1 + static_cast<std::size_t>(std::count(before.begin(), before.end(), '\n'));
+  const std::size_t nl = before.rfind('\n');
+  const std::size_t column = nl == std::string_view::npos ? pos + 1 : pos - nl;
+  return {line, column};
+}
+
+json parse_json(std::string_view text, const std::string& file) {
+  const bool blank = text.find_first_not_of(" \t\r\n") == std::string_view::npos;
+  if (blank)
+    fail(file, text.empty() ? "the file is empty, expected a magcal calibration (a JSON object); "
+                              "write it again with magcal fit"
+                            : "the file holds only white space, expected a magcal calibration (a "
+                              "JSON object); write it again with magcal fit");
+  try {
+    return json::parse(text.data(), text.data() + text.size());
+  } catch (const json::parse_error& e) {
+    // e.byte is the 1-based index of the last byte read, i.e. where the parser gave up.
+    const std::size_t pos = e.byte == 0 ? 0 : static_cast<std::size_t>(e.byte - 1);
+    const auto [line, column] = line_column(text, pos);
+    std::string detail = e.what();
+    if (const auto c = detail.find("column "); c != std::string::npos) {
+      if (const auto colon = detail.find(": ", c); colon != std::string::npos)
+        detail = detail.substr(colon + 2);
+    } else if (const auto b = detail.find("] "); b != std::string::npos) {
+      detail = detail.substr(b + 2);
+    }
+    const std::size_t last = text.find_last_not_of(" \t\r\n");
+    const bool at_end = pos > last;  // the parser wanted more after the last character
+    throw CalibrationError(
+        file, line, column,
+        fmt::format("not valid JSON (byte {}): {}; {}", pos + 1, detail,
+                    at_end ? "the text ends early, so the file is probably truncated: write it "
+                             "again with magcal fit"
+                           : "a magcal calibration is a JSON object: fix the file or write it "
+                             "again with magcal fit"));
+  } catch (const json::exception& e) {  // out_of_range.406: a number such as 1e999 overflows
+    std::string detail = e.what();
+    if (const auto b = detail.find("] "); b != std::string::npos) detail = detail.substr(b + 2);
+    // Point at the literal when the message quotes it ("number overflow parsing '1e999'").
+    std::size_t line = 0, column = 0;
+    if (const auto q1 = detail.find('\''); q1 != std::string::npos) {
+      if (const auto q2 = detail.find('\'', q1 + 1); q2 != std::string::npos && q2 > q1 + 1) {
+        if (const auto at = text.find(std::string_view(detail).substr(q1 + 1, q2 - q1 - 1));
+            at != std::string_view::npos)
+          std::tie(line, column) = line_column(text, at);
+      }
+    }
+    throw CalibrationError(
+        file, line, column,
+        fmt::format("{}: the value is out of the range of a double, expected a finite number; {}",
+                    detail, kRefitHint));
+  }
+}
+
+core::ModelKind parse_model(const std::string& file, const json& root) {
+  constexpr std::string_view kExpected = "one of \"offset\", \"diagonal\", \"full\"";
+  const json& v = required(file, root, "model", kExpected);
+  if (!v.is_string())
+    fail(file, fmt::format("\"model\" is {}, expected {}; {}", describe(v), kExpected, kRefitHint));
+  const auto& name = v.get_ref<const std::string&>();
+  for (const auto m : kModels)
+    if (name == core::to_string(m)) return m;
+  fail(file, fmt::format("unknown \"model\" {}, expected {}; fix the file, or upgrade magcal if a "
+                         "newer version wrote it",
+                         dump(ordered_json(v)), kExpected));
+}
+
+core::Vector3<double> parse_hard_iron(const std::string& file, const json& root) {
+  constexpr std::string_view kExpected = "an array of 3 finite numbers [bx, by, bz]";
+  const json& v = required(file, root, "hard_iron", kExpected);
+  if (!v.is_array() || v.size() != 3)
+    fail(file,
+         fmt::format("\"hard_iron\" is {}, expected {}; {}", describe(v), kExpected, kRefitHint));
+  core::Vector3<double> b;
+  for (int i = 0; i < 3; ++i)
+    b(i) = finite_number(file, v[i], fmt::format("\"hard_iron\"[{}]", i), "a finite number");
+  return b;
+}
+
+core::Matrix3<double> parse_soft_iron(const std::string& file, const json& root) {
+  constexpr std::string_view kExpected =
+      "a 3x3 array of finite numbers [[w00, w01, w02], [w10, w11, w12], [w20, w21, w22]]";
+  const json& v = required(file, root, "soft_iron", kExpected);
+  if (!v.is_array() || v.size() != 3)
+    fail(file,
+         fmt::format("\"soft_iron\" is {}, expected {}; {}", describe(v), kExpected, kRefitHint));
+  core::Matrix3<double> w;
+  for (int i = 0; i < 3; ++i) {
+    const json& row = v[i];
+    if (!row.is_array() || row.size() != 3)
+      fail(file, fmt::format("\"soft_iron\"[{}] is {}, expected a row of 3 finite numbers (W is "
+                             "{}); {}",
+                             i, describe(row), kExpected, kRefitHint));
+    for (int j = 0; j < 3; ++j)
+      w(i, j) = finite_number(file, row[j], fmt::format("\"soft_iron\"[{}][{}]", i, j),
+                              "a finite number");
+  }
+
+  // Symmetric, to a tolerance relative to the size of W.
+  const double tolerance = kSymmetryTolerance * w.norm();
+  std::string asymmetric;
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j)
+      if (std::abs(w(i, j) - w(j, i)) > tolerance)
+        asymmetric += fmt::format("{}[{}][{}] = {} but [{}][{}] = {}",
+                                  asymmetric.empty() ? "" : "; ", i, j, w(i, j), j, i, w(j, i));
+  if (!asymmetric.empty())
+    fail(file, fmt::format("\"soft_iron\" is not symmetric: {} (tolerance {:.3g}); expected a "
+                           "symmetric positive definite W; {}",
+                           asymmetric, tolerance, kRefitHint));
+
+  // Positive definite, and not numerically singular.
+  const Eigen::SelfAdjointEigenSolver<core::Matrix3<double>> eig(w, Eigen::EigenvaluesOnly);
+  const core::Vector3<double> lambda = eig.eigenvalues();  // ascending
+  if (!(lambda(0) > 0))
+    fail(file,
+         fmt::format("\"soft_iron\" is not positive definite: its smallest eigenvalue is {:.6g} "
+                     "(eigenvalues {:.6g}, {:.6g}, {:.6g}); expected a symmetric positive "
+                     "definite W, all eigenvalues > 0; {}",
+                     lambda(0), lambda(0), lambda(1), lambda(2), kRefitHint));
+  if (lambda(0) <= kSingularRatio * lambda(2))
+    fail(file,
+         fmt::format("\"soft_iron\" is nearly singular: its smallest eigenvalue is {:.6g}, "
+                     "its largest {:.6g}; expected a well-conditioned positive definite W; {}",
+                     lambda(0), lambda(2), kRefitHint));
+  return w;
+}
+
+double parse_field_strength(const std::string& file, const json& root) {
+  constexpr std::string_view kExpected = "a finite number > 0 (the expected |m_cal|)";
+  const json& v = required(file, root, "field_strength", kExpected);
+  const double f = finite_number(file, v, "\"field_strength\"", kExpected);
+  if (!(f > 0))
+    fail(file, fmt::format("\"field_strength\" is {}, expected {}; {}", f, kExpected, kRefitHint));
+  return f;
+}
+
+/// An optional string key; `fallback` when missing.
+std::string optional_string(const std::string& file, const json& obj, std::string_view key,
+                            std::string_view where, std::string fallback) {
+  const auto it = obj.find(key);
+  if (it == obj.end()) return fallback;
+  if (!it->is_string())
+    fail(file, fmt::format("{}\"{}\" is {}, expected a string; {}", where, key, describe(*it),
+                           kRefitHint));
+  return it->get<std::string>();
+}
+
+CalibrationQuality parse_quality(const std::string& file, const json& root) {
+  CalibrationQuality q;
+  const auto it = root.find("quality");
+  if (it == root.end()) return q;
+  const json& v = *it;
+  if (!v.is_object())
+    fail(file, fmt::format("\"quality\" is {}, expected an object (or no \"quality\" key); {}",
+                           describe(v), kRefitHint));
+
+  // Non-finite numbers are written as null, so null reads back as NaN.
+  const auto number = [&](std::string_view key, double& out) {
+    const auto k = v.find(key);
+    if (k == v.end()) return;
+    if (k->is_null()) {
+      out = std::numeric_limits<double>::quiet_NaN();
+    } else if (k->is_number()) {
+      out = k->get<double>();
+    } else {
+      fail(file, fmt::format("\"quality\".\"{}\" is {}, expected a number; {}", key, describe(*k),
+                             kRefitHint));
+    }
+  };
+  const auto count = [&](std::string_view key, auto& out) {
+    using T = std::remove_reference_t<decltype(out)>;
+    const auto k = v.find(key);
+    if (k == v.end()) return;
+    const bool ok =
+        (k->is_number_unsigned() &&
+         k->get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<T>::max())) ||
+        (k->is_number_integer() && k->get<std::int64_t>() >= 0 &&
+         static_cast<std::uint64_t>(k->get<std::int64_t>()) <=
+             static_cast<std::uint64_t>(std::numeric_limits<T>::max()));
+    if (!ok)
+      fail(file, fmt::format("\"quality\".\"{}\" is {}, expected a whole number >= 0; {}", key,
+                             describe(*k), kRefitHint));
+    out = static_cast<T>(k->get<std::uint64_t>());
+  };
+  count("samples", q.samples);
+  number("rms_residual", q.rms_residual);
+  number("rms_residual_percent", q.rms_residual_percent);
+  number("residual_std", q.residual_std);
+  number("residual_std_percent", q.residual_std_percent);
+  number("residual_max", q.residual_max);
+  count("iterations", q.iterations);
+  q.status = optional_string(file, v, "status", "\"quality\".", q.status);
+  return q;
+}
+
+}  // namespace
+
+nlohmann::json to_json(const CalibrationRecord& record) {
+  return nlohmann::json(to_ordered_json(record));
+}
+
+std::string to_json_string(const CalibrationRecord& record, bool pretty) {
+  const ordered_json o = to_ordered_json(record);
+  if (!pretty) return dump(o);
+  std::string out;
+  write_pretty(out, o, 0);
+  out += '\n';
+  return out;
+}
+
+CalibrationRecord parse_calibration(std::string_view text, const std::string& display_name) {
+  const std::string& file = display_name;
+  const json root = parse_json(text, file);
+  if (!root.is_object())
+    fail(file, fmt::format("the file holds {}, expected a JSON object with \"format\": \"{}\"; "
+                           "pass a calibration written by magcal fit",
+                           describe(root), kCalibrationFormat));
+
+  // What the file is, before anything else: a wrong file should say so, not complain of a key.
+  const auto format = root.find("format");
+  if (format == root.end())
+    fail(file, fmt::format("no \"format\" key, expected \"format\": \"{}\"; this is not a magcal "
+                           "calibration file: pass one written by magcal fit",
+                           kCalibrationFormat));
+  if (!format->is_string() || format->get_ref<const std::string&>() != kCalibrationFormat)
+    fail(file, fmt::format("\"format\" is {}, expected \"{}\"; this is not a magcal calibration "
+                           "file: pass one written by magcal fit",
+                           describe(*format), kCalibrationFormat));
+
+  const auto version = root.find("version");
+  if (version == root.end())
+    fail(file, fmt::format("no \"version\" key, expected \"version\": {}; {}", kCalibrationVersion,
+                           kRefitHint));
+  if (!version->is_number_integer())
+    fail(file, fmt::format("\"version\" is {}, expected the whole number {}; {}",
+                           describe(*version), kCalibrationVersion, kRefitHint));
+  if (version->is_number_unsigned() ? version->get<std::uint64_t>() != kCalibrationVersion
+                                    : version->get<std::int64_t>() != kCalibrationVersion) {
+    const bool newer =
+        version->is_number_unsigned() || version->get<std::int64_t>() > kCalibrationVersion;
+    fail(file, fmt::format("unknown version {}: this magcal reads version {}; {}", version->dump(),
+                           kCalibrationVersion,
+                           newer ? "upgrade magcal"
+                                 : "the file is damaged: write it again with "
+                                   "magcal fit"));
+  }
+
+  CalibrationRecord r;
+  r.calibration.model = parse_model(file, root);
+  r.method = optional_string(file, root, "method", "", "");
+  r.calibration.hard_iron = parse_hard_iron(file, root);
+  r.calibration.soft_iron = parse_soft_iron(file, root);
+  r.calibration.field_strength = parse_field_strength(file, root);
+  r.units = optional_string(file, root, "units", "", "");
+  r.quality = parse_quality(file, root);
+  for (auto it = root.begin(); it != root.end(); ++it)
+    if (!is_known_key(it.key())) r.extra[it.key()] = it.value();
+  return r;
+}
+
+CalibrationRecord load_calibration(const std::string& path) {
+  const bool use_stdin = path == "-";
+  const std::string name = use_stdin ? "<stdin>" : path;
+  std::FILE* fp = use_stdin ? stdin : std::fopen(path.c_str(), "rb");
+  if (fp == nullptr)
+    fail(name, fmt::format("cannot open the calibration file: {}; check the path and its "
+                           "permissions",
+                           std::strerror(errno)));
+  std::string text;
+  std::array<char, 1 << 16> buffer;
+  int read_errno = 0;
+  bool too_large = false;
+  for (;;) {
+    const std::size_t n = std::fread(buffer.data(), 1, buffer.size(), fp);
+    text.append(buffer.data(), n);
+    if (text.size() > kMaxFileBytes) {
+      too_large = true;
+      break;
+    }
+    if (n < buffer.size()) {
+      if (std::ferror(fp)) read_errno = errno;
+      break;
+    }
+  }
+  if (!use_stdin) std::fclose(fp);
+  if (read_errno != 0)
+    fail(name, fmt::format("cannot read the calibration file: {}; check that it is a readable "
+                           "file",
+                           std::strerror(read_errno)));
+  if (too_large)
+    fail(name,
+         fmt::format("the file is larger than {} MiB, expected a calibration of a few hundred "
+                     "bytes; is this a sample file? pass the file written by magcal fit",
+                     kMaxFileBytes >> 20));
+  return parse_calibration(text, name);
+}
+
+}  // namespace magcal::io

@@ -1,0 +1,1121 @@
+// Streaming sample reader: chunked fread, in-place line splitting, std::from_chars numbers
+// (with an exact fast path for short decimals).
+// The format rules implemented here are documented in docs/formats.md; keep the two in step.
+#include "magcal/io/sample_reader.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <optional>
+#include <stdexcept>
+#include <system_error>
+#include <utility>
+
+namespace magcal::io {
+namespace {
+
+constexpr std::size_t kMaxLineBytes = std::size_t{64} << 20;  // a longer "line" is not text
+constexpr std::string_view kSkipHint =
+    "fix or delete the row, or pass --skip-bad-rows to skip such rows";
+
+bool is_space(char c) {
+  return c == ' ' || c == '\t';
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (is_space(s.front()) || s.front() == '\r')) s.remove_prefix(1);
+  while (!s.empty() && (is_space(s.back()) || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+char lower(char c) {
+  return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c;
+}
+
+bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (lower(a[i]) != lower(b[i])) return false;
+  return true;
+}
+
+/// A shortened, printable copy of some input text for messages.
+std::string snippet(std::string_view s, std::size_t max = 40) {
+  std::string out;
+  for (char c : s.substr(0, max)) {
+    const auto u = static_cast<unsigned char>(c);
+    out += (u < 0x20 || u == 0x7f) ? '?' : c;
+  }
+  if (s.size() > max) out += "...";
+  return out;
+}
+
+/// Index just past the closing quote of the quoted field starting at s[i] == '"' ("" escapes a
+/// quote); s.size() when unterminated.
+std::size_t skip_quoted(std::string_view s, std::size_t i) {
+  for (std::size_t k = i + 1; k < s.size(); ++k) {
+    if (s[k] == '"') {
+      if (k + 1 < s.size() && s[k + 1] == '"') {
+        ++k;
+      } else {
+        return k + 1;
+      }
+    }
+  }
+  return s.size();
+}
+
+/// Header text: trimmed, surrounding quotes removed, "" unescaped.
+std::string unquote(std::string_view s) {
+  s = trim(s);
+  if (s.size() >= 2 && s.front() == '"' && s.back() == '"') {
+    s = s.substr(1, s.size() - 2);
+    std::string out;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      out += s[i];
+      if (s[i] == '"' && i + 1 < s.size() && s[i + 1] == '"') ++i;
+    }
+    return out;
+  }
+  return std::string(s);
+}
+
+/// Splits a line into trimmed fields (quotes kept). One trailing separator is tolerated.
+void split_fields(std::string_view line, char sep, std::vector<std::string_view>& out) {
+  out.clear();
+  const std::size_t n = line.size();
+  std::size_t i = 0;
+  if (sep == ' ') {
+    for (;;) {
+      while (i < n && is_space(line[i])) ++i;
+      if (i >= n) return;
+      const std::size_t b = i;
+      if (line[i] == '"') i = skip_quoted(line, i);
+      while (i < n && !is_space(line[i])) ++i;
+      out.push_back(line.substr(b, i - b));
+    }
+  }
+  for (;;) {
+    const std::size_t b = i;
+    std::size_t j = i;
+    while (j < n && line[j] != sep && is_space(line[j])) ++j;
+    i = (j < n && line[j] == '"') ? skip_quoted(line, j) : j;
+    while (i < n && line[i] != sep) ++i;
+    out.push_back(trim(line.substr(b, i - b)));
+    if (i >= n) return;
+    ++i;
+    if (i == n) return;  // trailing separator
+  }
+}
+
+/// std::from_chars for double, with an exact shortcut for the common short decimals: when the
+/// (at most 19) significant digits form an integer m <= 2^53 and the decimal exponent k has |k| <=
+/// 22, both m and 10^|k| are exact doubles and one multiplication or division rounds correctly
+/// (Clinger's fast path), so the result is bit-identical to std::from_chars. Everything else (long
+/// mantissas, large exponents, "inf", "nan", malformed text) goes to std::from_chars.
+std::from_chars_result parse_double(const char* first, const char* last, double& value) {
+  static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                      1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                      1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const char* p = first;
+  const bool negative = p < last && *p == '-';
+  if (negative) ++p;
+  std::uint64_t m = 0;
+  int significant = 0, exponent = 0;
+  bool any_digit = false;
+  while (p < last && static_cast<unsigned>(*p - '0') < 10) {
+    m = m * 10 + static_cast<unsigned>(*p - '0');
+    significant += (m != 0);
+    any_digit = true;
+    ++p;
+  }
+  if (p < last && *p == '.') {
+    ++p;
+    while (p < last && static_cast<unsigned>(*p - '0') < 10) {
+      m = m * 10 + static_cast<unsigned>(*p - '0');
+      significant += (m != 0);
+      --exponent;
+      any_digit = true;
+      ++p;
+    }
+  }
+  if (any_digit && significant <= 19 && p < last && (*p == 'e' || *p == 'E')) {
+    const char* q = p + 1;
+    const bool eneg = q < last && *q == '-';
+    if (q < last && (*q == '-' || *q == '+')) ++q;
+    int ev = 0, edigits = 0;
+    while (q < last && static_cast<unsigned>(*q - '0') < 10 && edigits < 4) {
+      ev = ev * 10 + (*q - '0');
+      ++edigits;
+      ++q;
+    }
+    if (edigits == 0 || (q < last && static_cast<unsigned>(*q - '0') < 10)) {
+      significant = 99;  // "1e", "1e+", a 5-digit exponent: leave it to std::from_chars
+    } else {
+      exponent += eneg ? -ev : ev;
+      p = q;
+    }
+  }
+  // significant <= 19 means m did not wrap around (m < 10^19 < 2^64).
+  if (!any_digit || significant > 19 || m > (std::uint64_t{1} << 53) || exponent < -22 ||
+      exponent > 22)
+    return std::from_chars(first, last, value);
+  double v = static_cast<double>(m);
+  v = exponent < 0 ? v / kPow10[-exponent] : v * kPow10[exponent];
+  value = negative ? -v : v;
+  return {p, std::errc()};
+}
+
+/// For a decimal std::from_chars found out of range: whether it is too small (underflow, read as
+/// zero) rather than too large. Its decimal magnitude decides: out of range means below about
+/// 1e-324 or above about 1e308.
+bool underflows(const char* p, const char* last) {
+  if (p < last && (*p == '-' || *p == '+')) ++p;
+  long magnitude = 0;  // power of ten of the leading significant digit
+  bool nonzero = false;
+  long int_digits = 0, frac_zeros = 0;
+  for (; p < last && static_cast<unsigned>(*p - '0') < 10; ++p)
+    if (nonzero || *p != '0') {
+      nonzero = true;
+      ++int_digits;
+    }
+  if (p < last && *p == '.') {
+    for (++p; p < last && static_cast<unsigned>(*p - '0') < 10; ++p) {
+      if (int_digits == 0 && !nonzero) {
+        if (*p == '0') {
+          ++frac_zeros;
+        } else {
+          nonzero = true;
+        }
+      }
+    }
+  }
+  magnitude = int_digits > 0 ? int_digits - 1 : -(frac_zeros + 1);
+  if (p < last && (*p == 'e' || *p == 'E')) {
+    ++p;
+    const bool neg = p < last && *p == '-';
+    if (p < last && (*p == '-' || *p == '+')) ++p;
+    long ev = 0;
+    for (; p < last && static_cast<unsigned>(*p - '0') < 10; ++p)
+      if (ev < 100000000) ev = ev * 10 + (*p - '0');
+    magnitude += neg ? -ev : ev;
+  }
+  return magnitude < 0;
+}
+
+enum class NumStatus { kOk, kEmpty, kBad, kNonFinite };
+
+/// Parses one whole field (already split) as a number: plain decimal, scientific, leading '+',
+/// optionally in double quotes.
+NumStatus parse_number(std::string_view f, double& v) {
+  f = trim(f);
+  if (f.size() >= 2 && f.front() == '"' && f.back() == '"') f = trim(f.substr(1, f.size() - 2));
+  if (f.empty()) return NumStatus::kEmpty;
+  const char* b = f.data();
+  const char* e = b + f.size();
+  if (*b == '+') {
+    ++b;
+    if (b == e || *b == '+' || *b == '-') return NumStatus::kBad;
+  }
+  const auto [ptr, ec] = parse_double(b, e, v);
+  if (ec == std::errc::result_out_of_range) {
+    if (ptr != e) return NumStatus::kBad;
+    if (!underflows(b, e)) return NumStatus::kNonFinite;
+    v = *b == '-' ? -0.0 : 0.0;
+    return NumStatus::kOk;
+  }
+  if (ec != std::errc() || ptr != e) return NumStatus::kBad;
+  return std::isfinite(v) ? NumStatus::kOk : NumStatus::kNonFinite;
+}
+
+bool is_numeric(std::string_view f) {
+  double v;
+  const NumStatus s = parse_number(f, v);
+  return s == NumStatus::kOk || s == NumStatus::kNonFinite;
+}
+
+/// "1.5  -2": two or more numbers separated by spaces.
+bool spaced_numbers(std::string_view f) {
+  std::size_t count = 0, b = 0;
+  for (;;) {
+    while (b < f.size() && f[b] == ' ') ++b;
+    if (b >= f.size()) break;
+    std::size_t e = b;
+    while (e < f.size() && f[e] != ' ') ++e;
+    if (!is_numeric(f.substr(b, e - b))) return false;
+    ++count;
+    b = e;
+  }
+  return count >= 2;
+}
+
+/// The separator a line uses: the most frequent of ',', '\t', ';' outside quotes (ties in that
+/// order), or ' ' (runs of whitespace) when it has none of them.
+char detect_separator(std::string_view line) {
+  std::size_t comma = 0, tab = 0, semi = 0;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (c == '"') {
+      i = skip_quoted(line, i) - 1;
+    } else if (c == ',') {
+      ++comma;
+    } else if (c == '\t') {
+      ++tab;
+    } else if (c == ';') {
+      ++semi;
+    }
+  }
+  if (comma == 0 && tab == 0 && semi == 0) return ' ';
+  if (comma >= tab && comma >= semi && comma > 0) return ',';
+  if (semi > tab) return ';';
+  if (comma == 0 && semi == 0) {
+    // Only tabs: TSV, unless a tab-separated field holds several space-separated numbers
+    // (columns aligned with a mix of spaces and tabs): that is whitespace-separated.
+    std::size_t b = 0;
+    for (;;) {
+      const std::size_t e = std::min(line.find('\t', b), line.size());
+      if (spaced_numbers(trim(line.substr(b, e - b)))) return ' ';
+      if (e == line.size()) break;
+      b = e + 1;
+    }
+  }
+  return '\t';
+}
+
+// ---------------------------------------------------------------------------------------------
+// Header names
+
+enum class Sensor { kOther, kBare, kMag, kAccel, kGyro };
+
+/// Sensor named by a token. Single letters (m, a, g, w) count only in the first token or as the
+/// prefix of a compact name like "mx".
+Sensor sensor_word(std::string_view t, bool allow_letter) {
+  static constexpr std::string_view kMag[] = {"mag",     "magn",         "magnet", "magnetic",
+                                              "magneto", "magnetometer", "compass"};
+  static constexpr std::string_view kAcc[] = {"acc", "accl", "accel", "accelerometer",
+                                              "acceleration"};
+  static constexpr std::string_view kGyr[] = {"gyr", "gyro", "gyroscope", "angular", "omega"};
+  if (t.size() == 1) {
+    if (!allow_letter) return Sensor::kOther;
+    if (t[0] == 'm') return Sensor::kMag;
+    if (t[0] == 'a') return Sensor::kAccel;
+    if (t[0] == 'g' || t[0] == 'w') return Sensor::kGyro;
+    return Sensor::kOther;
+  }
+  for (auto w : kMag)
+    if (t == w) return Sensor::kMag;
+  for (auto w : kAcc)
+    if (t == w) return Sensor::kAccel;
+  for (auto w : kGyr)
+    if (t == w) return Sensor::kGyro;
+  return Sensor::kOther;
+}
+
+/// Unit words that may follow a bare axis name ("x_uT").
+bool is_bare_unit(std::string_view t) {
+  static constexpr std::string_view kUnits[] = {"u",  "t",      "ut",     "nt",  "gauss", "ga",
+                                                "mg", "mgauss", "counts", "raw", "lsb"};
+  for (auto w : kUnits)
+    if (t == w) return true;
+  return false;
+}
+
+struct HeaderClass {
+  Sensor sensor = Sensor::kOther;
+  int axis = -1;       // 0, 1, 2 = x, y, z
+  std::string family;  // what the three axes of one triad share
+};
+
+/// Classifies one header name: lower-cased, quotes removed, a trailing "(unit)" / "[unit]"
+/// removed ("[0]".."[2]" is an axis index), tokens split at '_', ' ', '-', '.', other
+/// punctuation and lower-to-upper case changes ("magX").
+HeaderClass classify_header(std::string_view raw) {
+  std::string_view s = trim(raw);
+  if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = trim(s.substr(1, s.size() - 2));
+  int index_axis = -1;
+  while (!s.empty() && (s.back() == ')' || s.back() == ']')) {
+    const char open = s.back() == ')' ? '(' : '[';
+    const std::size_t pos = s.rfind(open);
+    if (pos == std::string_view::npos) break;
+    const std::string_view inner = trim(s.substr(pos + 1, s.size() - pos - 2));
+    if (open == '[' && index_axis < 0 && inner.size() == 1 && inner[0] >= '0' && inner[0] <= '2')
+      index_axis = inner[0] - '0';
+    s = trim(s.substr(0, pos));
+  }
+  std::vector<std::string> tokens;
+  std::string cur;
+  char prev = 0;
+  for (char c : s) {
+    const bool alnum = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+    const bool camel = (prev >= 'a' && prev <= 'z') && (c >= 'A' && c <= 'Z');
+    if (!alnum || camel) {
+      if (!cur.empty()) tokens.push_back(std::move(cur));
+      cur.clear();
+    }
+    if (alnum) cur += lower(c);
+    prev = c;
+  }
+  if (!cur.empty()) tokens.push_back(std::move(cur));
+
+  HeaderClass hc;
+  int axis = index_axis;
+  int axis_token = -1;
+  std::string compact_prefix;
+  if (axis < 0) {
+    for (std::size_t i = 0; i < tokens.size() && axis < 0; ++i) {
+      const std::string& t = tokens[i];
+      const char last = t.back();
+      if (last < 'x' || last > 'z') continue;
+      if (t.size() == 1) {
+        axis = last - 'x';
+        axis_token = static_cast<int>(i);
+      } else {
+        const std::string_view prefix(t.data(), t.size() - 1);
+        const Sensor ps = sensor_word(prefix, true);
+        if (ps == Sensor::kMag || ps == Sensor::kAccel || ps == Sensor::kGyro) {
+          axis = last - 'x';
+          axis_token = static_cast<int>(i);
+          compact_prefix = std::string(prefix);
+        }
+      }
+    }
+  }
+  if (axis < 0) return hc;  // no axis: not part of a triad
+  hc.axis = axis;
+
+  Sensor sensor = Sensor::kOther;
+  bool bare = true;
+  for (std::size_t i = 0; i < tokens.size(); ++i) {
+    std::string_view t = tokens[i];
+    if (static_cast<int>(i) == axis_token) {
+      if (compact_prefix.empty()) continue;
+      t = compact_prefix;
+    }
+    if (!hc.family.empty()) hc.family += ' ';
+    hc.family += t;
+    if (!is_bare_unit(t)) bare = false;
+    if (sensor == Sensor::kOther) {
+      const bool letter_ok = (i == 0) || static_cast<int>(i) == axis_token;
+      sensor = sensor_word(t, letter_ok);
+    }
+  }
+  hc.sensor = sensor != Sensor::kOther ? sensor : (bare ? Sensor::kBare : Sensor::kOther);
+  return hc;
+}
+
+struct Triad {
+  Sensor sensor;
+  std::string family;
+  std::array<int, 3> col{-1, -1, -1};
+  bool complete() const { return col[0] >= 0 && col[1] >= 0 && col[2] >= 0; }
+};
+
+std::vector<Triad> find_triads(const std::vector<std::string>& header) {
+  std::vector<Triad> triads;
+  for (std::size_t c = 0; c < header.size(); ++c) {
+    HeaderClass hc = classify_header(header[c]);
+    if (hc.axis < 0 || hc.sensor == Sensor::kOther || hc.sensor == Sensor::kGyro) continue;
+    auto it = std::find_if(triads.begin(), triads.end(), [&](const Triad& t) {
+      return t.sensor == hc.sensor && t.family == hc.family;
+    });
+    if (it == triads.end()) {
+      triads.push_back({hc.sensor, std::move(hc.family), {-1, -1, -1}});
+      it = triads.end() - 1;
+    }
+    if (it->col[hc.axis] < 0) it->col[hc.axis] = static_cast<int>(c);
+  }
+  return triads;
+}
+
+const Triad* first_complete(const std::vector<Triad>& triads, Sensor s) {
+  for (const Triad& t : triads)
+    if (t.sensor == s && t.complete()) return &t;
+  return nullptr;
+}
+
+std::string join(const std::vector<std::string>& v, std::size_t max_items = 24) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size() && i < max_items; ++i) {
+    if (i) s += ", ";
+    s += v[i];
+  }
+  if (v.size() > max_items) s += fmt::format(", ... ({} in all)", v.size());
+  return s;
+}
+
+/// Splits an option value like "mx,my,mz" or "3,4,5" into three trimmed items.
+std::array<std::string, 3> parse_column_spec(std::string_view option, std::string_view spec) {
+  std::array<std::string, 3> items;
+  std::size_t count = 0, b = 0;
+  bool ok = true;
+  for (;;) {
+    const std::size_t e = std::min(spec.find(',', b), spec.size());
+    const std::string_view item = trim(spec.substr(b, e - b));
+    if (item.empty() || count >= 3) {
+      ok = false;
+      break;
+    }
+    items[count++] = std::string(item);
+    if (e == spec.size()) break;
+    b = e + 1;
+  }
+  if (!ok || count != 3)
+    throw std::invalid_argument(fmt::format(
+        "{}: expected three comma-separated column names or 1-based column numbers, like "
+        "mag_x,mag_y,mag_z or 3,4,5, found '{}'",
+        option, spec));
+  return items;
+}
+
+bool all_digits(std::string_view s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// AxisRemap
+
+AxisRemap AxisRemap::parse(std::string_view spec) {
+  const auto fail = [&] {
+    return std::invalid_argument(fmt::format(
+        "--axes: expected three items like x,-y,-z each naming x, y or z once, found '{}'", spec));
+  };
+  AxisRemap r;
+  std::array<bool, 3> used{false, false, false};
+  std::size_t count = 0, b = 0;
+  for (;;) {
+    const std::size_t e = std::min(spec.find(',', b), spec.size());
+    std::string_view item = trim(spec.substr(b, e - b));
+    if (count >= 3 || item.empty()) throw fail();
+    int sign = 1;
+    if (item.front() == '-' || item.front() == '+') {
+      sign = item.front() == '-' ? -1 : 1;
+      item = trim(item.substr(1));
+    }
+    if (item.size() != 1) throw fail();
+    const char c = lower(item[0]);
+    if (c < 'x' || c > 'z' || used[c - 'x']) throw fail();
+    used[c - 'x'] = true;
+    r.source[count] = c - 'x';
+    r.sign[count] = sign;
+    ++count;
+    if (e == spec.size()) break;
+    b = e + 1;
+  }
+  if (count != 3) throw fail();
+  return r;
+}
+
+bool AxisRemap::is_identity() const {
+  return source == std::array<int, 3>{0, 1, 2} && sign == std::array<int, 3>{1, 1, 1};
+}
+
+std::string AxisRemap::to_string() const {
+  std::string s;
+  for (int i = 0; i < 3; ++i) {
+    if (i) s += ',';
+    if (sign[i] < 0) s += '-';
+    s += static_cast<char>('x' + source[i]);
+  }
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// SampleReader
+
+struct SampleReader::Impl {
+  std::string name;
+  ReaderOptions options;
+  ReaderInfo info;
+  std::FILE* fp = nullptr;
+  bool owns_fp = false;
+
+  // Chunk buffer: [begin, end) not yet consumed.
+  std::vector<char> buf;
+  std::size_t begin = 0, end = 0;
+  bool eof = false;
+  std::size_t line_no = 0;
+
+  enum class State { kDetect, kData, kDone, kFailed } state = State::kDetect;
+  std::optional<InputError> failure;
+
+  // Column plan: slot bits per column (bits 0-2 mag x,y,z; 3-5 accel x,y,z).
+  std::vector<unsigned char> roles;
+  std::size_t needed = 0;   // distinct columns to parse
+  std::size_t max_col = 0;  // largest needed column
+  std::array<std::string, 3> spec_mag, spec_accel;
+  bool have_spec_mag = false, have_spec_accel = false;
+  std::vector<std::string_view> fields;  // scratch for detection and error reports
+  std::vector<std::string_view> header_fields;
+  std::size_t cur_line = 0;    // line of the row being parsed
+  std::string first_row_copy;  // first data row, when it had to wait for the next
+  std::string_view pending;    // a line read ahead during detection (in buf)
+  std::size_t pending_line = 0;
+  bool have_pending = false;
+  bool remap_mag = false, remap_accel = false;
+
+  ~Impl() {
+    if (fp && owns_fp) std::fclose(fp);
+  }
+
+  [[noreturn]] void fail(std::size_t line, std::size_t col, std::string msg) {
+    failure.emplace(name, line, col, std::move(msg));
+    state = State::kFailed;
+    throw *failure;
+  }
+
+  bool next_line(std::string_view& line) {
+    for (;;) {
+      const char* p = buf.data() + begin;
+      const std::size_t n = end - begin;
+      if (const void* nl = std::memchr(p, '\n', n)) {
+        const std::size_t len = static_cast<std::size_t>(static_cast<const char*>(nl) - p);
+        line = std::string_view(p, len);
+        begin += len + 1;
+        break;
+      }
+      if (eof) {
+        if (n == 0) return false;
+        line = std::string_view(p, n);
+        begin = end;
+        break;
+      }
+      if (begin > 0) {
+        if (n) std::memmove(buf.data(), p, n);
+        begin = 0;
+        end = n;
+      }
+      if (end == buf.size()) {
+        if (buf.size() >= kMaxLineBytes)
+          fail(line_no + 1, 0,
+               fmt::format("found a line longer than {} MiB, expected text with one sample per "
+                           "line; is this a text file?",
+                           kMaxLineBytes >> 20));
+        buf.resize(std::min(buf.size() * 2, kMaxLineBytes));
+      }
+      const std::size_t got = std::fread(buf.data() + end, 1, buf.size() - end, fp);
+      if (got == 0) {
+        if (std::ferror(fp))
+          fail(0, 0, fmt::format("cannot read the file: {}", std::strerror(errno)));
+        eof = true;
+      }
+      end += got;
+    }
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);
+    return true;
+  }
+
+  /// Blank or comment line: counted and skipped anywhere in the file.
+  bool skip_line(std::string_view line) {
+    std::size_t i = 0;
+    while (i < line.size() && is_space(line[i])) ++i;
+    if (i == line.size()) {
+      ++info.blank_lines;
+      return true;
+    }
+    if (line[i] == '#') {
+      ++info.comment_lines;
+      return true;
+    }
+    return false;
+  }
+
+  std::string column_label(std::size_t c) const {
+    if (info.has_header && c < info.header.size()) return fmt::format("'{}'", info.header[c]);
+    return fmt::format("{}", c + 1);
+  }
+
+  /// Resolves a --columns / --accel-columns spec to 0-based columns.
+  std::array<std::size_t, 3> resolve_spec(std::string_view option,
+                                          const std::array<std::string, 3>& items) {
+    std::array<std::size_t, 3> cols{};
+    const std::size_t ncols = info.column_count;
+    for (int i = 0; i < 3; ++i) {
+      const std::string& item = items[i];
+      if (all_digits(item)) {
+        std::size_t idx = 0;
+        std::from_chars(item.data(), item.data() + item.size(), idx);
+        if (idx == 0 || idx > ncols) {
+          const std::string have =
+              info.has_header ? fmt::format(" ({})", join(info.header)) : std::string();
+          fail(info.first_data_line, 0,
+               fmt::format("{}: column {} is out of range, the data rows have {} columns{}; "
+                           "pass 1-based column numbers from 1 to {}",
+                           option, item, ncols, have, ncols));
+        }
+        cols[i] = idx - 1;
+      } else {
+        if (!info.has_header)
+          fail(info.first_data_line, 0,
+               fmt::format("{}: found the column name '{}', but the file has no header; pass "
+                           "1-based column numbers, like 1,2,3",
+                           option, item));
+        std::size_t c = 0;
+        while (c < info.header.size() && !iequals(info.header[c], item)) ++c;
+        if (c == info.header.size())
+          fail(info.header_line, 0,
+               fmt::format("{}: no column named '{}'; the header has: {}; pass one of these "
+                           "names or a 1-based column number",
+                           option, item, join(info.header)));
+        cols[i] = c;
+      }
+    }
+    return cols;
+  }
+
+  void set_names(const std::array<std::size_t, 3>& cols, std::array<std::string, 3>& names) {
+    for (int i = 0; i < 3; ++i)
+      names[i] = info.has_header && cols[i] < info.header.size()
+                     ? info.header[cols[i]]
+                     : fmt::format("column {}", cols[i] + 1);
+  }
+
+  /// Called once the first data line is known: header, columns, row plan.
+  void plan_columns(const std::string& prev_line, std::size_t prev_line_no, bool have_prev,
+                    std::string_view data_line, std::string& rejected_note) {
+    const char sep = info.separator;
+    split_fields(data_line, sep, fields);
+    info.column_count = fields.size();
+    if (have_prev) {
+      split_fields(prev_line, sep, fields);
+      const bool any_number = std::any_of(fields.begin(), fields.end(), is_numeric);
+      if (fields.size() == info.column_count && !any_number) {
+        info.has_header = true;
+        info.header_line = prev_line_no;
+        info.header.clear();
+        for (auto f : fields) info.header.push_back(unquote(f));
+      } else {
+        ++info.preamble_lines;
+        rejected_note =
+            any_number
+                ? fmt::format(" (line {} was not taken as a header because it contains a number)",
+                              prev_line_no)
+                : fmt::format(
+                      " (line {} was not taken as a header: it has {} fields, the data "
+                      "has {})",
+                      prev_line_no, fields.size(), info.column_count);
+      }
+    }
+
+    // Magnetometer.
+    std::vector<Triad> triads;
+    if (info.has_header) triads = find_triads(info.header);
+    if (have_spec_mag) {
+      info.mag_columns = resolve_spec("--columns", spec_mag);
+    } else if (info.has_header) {
+      const Triad* t = first_complete(triads, Sensor::kMag);
+      if (!t) t = first_complete(triads, Sensor::kBare);
+      if (!t) {
+        std::vector<std::string> partial;
+        for (const Triad& tr : triads)
+          if (tr.sensor == Sensor::kMag)
+            for (int c : tr.col)
+              if (c >= 0) partial.push_back(info.header[static_cast<std::size_t>(c)]);
+        const std::string partial_note =
+            partial.empty() ? std::string()
+                            : fmt::format(" (only found {}, not all of x, y and z)", join(partial));
+        fail(info.header_line, 0,
+             fmt::format("found no magnetometer columns in the header{}; its fields are: {}; "
+                         "expected names like mx,my,mz or mag_x,mag_y,mag_z; pass --columns with "
+                         "three of these names or 1-based column numbers, e.g. --columns 1,2,3",
+                         partial_note, join(info.header)));
+      }
+      for (int i = 0; i < 3; ++i) info.mag_columns[i] = static_cast<std::size_t>(t->col[i]);
+    } else if (info.column_count == 3) {
+      info.mag_columns = {0, 1, 2};
+    } else {
+      fail(info.first_data_line, 0,
+           fmt::format("the file has {} columns and no header{}, so the magnetometer columns are "
+                       "unknown; expected a header line naming them or exactly 3 columns; pass "
+                       "--columns with three 1-based column numbers, e.g. --columns 1,2,3",
+                       info.column_count, rejected_note));
+    }
+    set_names(info.mag_columns, info.mag_column_names);
+
+    // Accelerometer (optional).
+    if (have_spec_accel) {
+      info.accel_columns = resolve_spec("--accel-columns", spec_accel);
+      info.has_accel = true;
+    } else if (const Triad* t = first_complete(triads, Sensor::kAccel)) {
+      for (int i = 0; i < 3; ++i) info.accel_columns[i] = static_cast<std::size_t>(t->col[i]);
+      info.has_accel = true;
+    }
+    if (info.has_accel) set_names(info.accel_columns, info.accel_column_names);
+
+    // Row plan.
+    max_col = 0;
+    for (auto c : info.mag_columns) max_col = std::max(max_col, c);
+    if (info.has_accel)
+      for (auto c : info.accel_columns) max_col = std::max(max_col, c);
+    roles.assign(max_col + 1, 0);
+    for (int i = 0; i < 3; ++i) roles[info.mag_columns[i]] |= static_cast<unsigned char>(1 << i);
+    if (info.has_accel)
+      for (int i = 0; i < 3; ++i)
+        roles[info.accel_columns[i]] |= static_cast<unsigned char>(1 << (3 + i));
+    needed = static_cast<std::size_t>(
+        std::count_if(roles.begin(), roles.end(), [](unsigned char r) { return r != 0; }));
+  }
+
+  /// Field kinds of a split line: 'n' number (NaN and infinities included), 'e' empty, 't' text.
+  static void classify_fields(const std::vector<std::string_view>& f, std::vector<char>& kinds,
+                              std::size_t& numbers, std::size_t& texts) {
+    kinds.clear();
+    numbers = texts = 0;
+    for (auto x : f) {
+      if (trim(x).empty()) {
+        kinds.push_back('e');
+      } else if (is_numeric(x)) {
+        kinds.push_back('n');
+        ++numbers;
+      } else {
+        kinds.push_back('t');
+        ++texts;
+      }
+    }
+  }
+
+  /// Whether `prev` (the line before a data row with `count` fields) can be its header.
+  bool header_fits(const std::string& prev, bool have_prev, char sep, std::size_t count) {
+    if (!have_prev) return false;
+    split_fields(prev, sep, header_fields);
+    return header_fields.size() == count &&
+           std::none_of(header_fields.begin(), header_fields.end(), is_numeric);
+  }
+
+  /// Finds the preamble, header and first data line (see docs/formats.md for the rule). Sets
+  /// `data_line` / `data_line_no`; may leave the line after it in `pending`. Throws when the
+  /// input has no data.
+  void detect(std::string_view& data_line, std::size_t& data_line_no) {
+    std::string prev_line;
+    std::size_t prev_line_no = 0;
+    bool have_prev = false;
+    std::size_t other_lines = 0;
+    // A line with >= 3 numbers and some text fields waits for the next line to confirm it.
+    bool have_cand = false;
+    std::size_t cand_no = 0;
+    char cand_sep = ',';
+    std::vector<char> kinds, cand_kinds;
+    std::string_view line;
+
+    const auto to_preamble = [&](std::string_view l, std::size_t no) {
+      if (have_prev) ++info.preamble_lines;
+      prev_line.assign(l.data(), l.size());
+      prev_line_no = no;
+      have_prev = true;
+      ++other_lines;
+    };
+    const auto accept = [&](std::string_view l, std::size_t no, char sep) {
+      info.separator = sep;
+      info.first_data_line = no;
+      std::string rejected_note;
+      plan_columns(prev_line, prev_line_no, have_prev, l, rejected_note);
+      data_line = l;
+      data_line_no = no;
+    };
+
+    while (next_line(line)) {
+      if (skip_line(line)) continue;
+      if (std::memchr(line.data(), '\0', line.size()))
+        fail(line_no, 0,
+             "found a NUL byte, this looks like a binary file; expected text with one sample "
+             "per line (CSV, TSV or whitespace-separated numbers)");
+      const char sep = detect_separator(line);
+      split_fields(line, sep, fields);
+      std::size_t numbers = 0, texts = 0;
+      classify_fields(fields, kinds, numbers, texts);
+      if (have_cand) {
+        bool same = sep == cand_sep && kinds.size() == cand_kinds.size();
+        for (std::size_t i = 0; same && i < kinds.size(); ++i)
+          same = kinds[i] == cand_kinds[i] || kinds[i] == 'e' || cand_kinds[i] == 'e';
+        if (same) {
+          pending = line;
+          pending_line = line_no;
+          have_pending = true;
+          accept(first_row_copy, cand_no, cand_sep);
+          return;
+        }
+        have_cand = false;
+        to_preamble(first_row_copy, cand_no);
+      }
+      if (numbers >= 3) {
+        if (texts == 0 || header_fits(prev_line, have_prev, sep, fields.size())) {
+          accept(line, line_no, sep);
+          return;
+        }
+        first_row_copy.assign(line.data(), line.size());
+        cand_no = line_no;
+        cand_sep = sep;
+        cand_kinds = kinds;
+        have_cand = true;
+        continue;
+      }
+      to_preamble(line, line_no);
+    }
+    if (have_cand) {  // the last line of the input: nothing contradicts it
+      accept(first_row_copy, cand_no, cand_sep);
+      return;
+    }
+    std::string msg;
+    if (line_no == 0) {
+      msg = "no data rows: the file is empty";
+    } else if (other_lines == 0) {
+      msg = fmt::format("no data rows: the file has only blank and comment lines ({} lines)",
+                        line_no);
+    } else {
+      msg = fmt::format(
+          "no data rows: none of the {} lines has 3 or more numeric fields (the last non-data "
+          "line is line {}: '{}')",
+          line_no, prev_line_no, snippet(prev_line, 60));
+    }
+    msg +=
+        "; expected lines of numbers like 6202,682,4812, optionally after a header like mx,my,mz";
+    fail(0, 0, std::move(msg));
+  }
+
+  /// Reports (or counts) a bad row. Returns normally only when skipping.
+  void bad_row(std::size_t col, std::string msg) {
+    if (!options.skip_bad_rows) throw InputError(name, cur_line, col, std::move(msg));
+    if (info.bad_rows_skipped++ == 0) {
+      info.first_bad_line = cur_line;
+      info.first_bad_message = InputError::format(name, cur_line, col, msg);
+    }
+  }
+
+  void report_field(std::string_view line, std::size_t col, NumStatus st) {
+    split_fields(line, info.separator, fields);
+    std::string_view f = col < fields.size() ? trim(fields[col]) : std::string_view();
+    if (f.size() >= 2 && f.front() == '"' && f.back() == '"') f = trim(f.substr(1, f.size() - 2));
+    if (f.empty()) st = NumStatus::kEmpty;
+    const std::string label = column_label(col);
+    if (st == NumStatus::kEmpty) {
+      bad_row(col + 1, fmt::format("found an empty field in column {}, expected a number; {}",
+                                   label, kSkipHint));
+    } else if (st == NumStatus::kNonFinite) {
+      bad_row(col + 1, fmt::format("found '{}' in column {}, not a finite number; {}", snippet(f),
+                                   label, kSkipHint));
+    } else {
+      bad_row(col + 1, fmt::format("found '{}' in column {}, expected a number; {}", snippet(f),
+                                   label, kSkipHint));
+    }
+  }
+
+  void report_too_few(std::size_t found) {
+    const std::string which = info.has_header ? fmt::format(" (column {} is field {})",
+                                                            column_label(max_col), max_col + 1)
+                                              : std::string();
+    bad_row(0, fmt::format("found {} field{}, expected at least {}{}; {}", found,
+                           found == 1 ? "" : "s", max_col + 1, which, kSkipHint));
+  }
+
+  /// Parses the needed fields of one data line. Returns false (after reporting) on a bad row.
+  template <char Sep>
+  bool parse_row(std::string_view line, std::array<double, 6>& vals) {
+    const char* p = line.data();
+    const char* const e = p + line.size();
+    const auto is_sep = [](char c) { return Sep == ' ' ? (c == ' ' || c == '\t') : c == Sep; };
+    const auto is_pad = [](char c) { return Sep != ' ' && (c == ' ' || c == '\t') && c != Sep; };
+    std::size_t remaining = needed;
+    std::size_t col = 0;
+    if constexpr (Sep == ' ') {
+      while (p < e && is_sep(*p)) ++p;
+    }
+    for (;; ++col) {
+      // p is at the start of field `col`.
+      if (p == e && (Sep == ' ' || col > 0)) {
+        // End of line (after a trailing separator, or no more whitespace-separated fields).
+        report_too_few(col);
+        return false;
+      }
+      const unsigned char r = col < roles.size() ? roles[col] : 0;
+      if (r) {
+        const char* q = p;
+        while (q < e && is_pad(*q)) ++q;
+        const bool quoted = q < e && *q == '"';
+        if (quoted) ++q;
+        NumStatus st = NumStatus::kOk;
+        double v = 0;
+        if (q < e && *q == '+') {
+          ++q;
+          if (q < e && (*q == '-' || *q == '+')) st = NumStatus::kBad;
+        }
+        if (st == NumStatus::kOk) {
+          const auto [ptr, ec] = parse_double(q, e, v);
+          if (ec == std::errc::result_out_of_range) {
+            st = NumStatus::kNonFinite;  // refined by report_field's parse_number
+          } else if (ec != std::errc()) {
+            st = NumStatus::kBad;
+          } else {
+            q = ptr;
+            if (quoted) {
+              if (q < e && *q == '"') {
+                ++q;
+              } else {
+                st = NumStatus::kBad;
+              }
+            }
+            while (q < e && is_pad(*q)) ++q;
+            if (q < e && !is_sep(*q)) st = NumStatus::kBad;
+            if (st == NumStatus::kOk && !std::isfinite(v)) st = NumStatus::kNonFinite;
+          }
+        }
+        if (st != NumStatus::kOk) {
+          // Out-of-range needs the exact rule (tiny values underflow to a finite number).
+          if (st == NumStatus::kNonFinite) {
+            split_fields(line, Sep, fields);
+            if (col < fields.size() && parse_number(fields[col], v) == NumStatus::kOk) {
+              st = NumStatus::kOk;
+              q = p;
+              while (q < e && !is_sep(*q)) ++q;
+            }
+          }
+          if (st != NumStatus::kOk) {
+            report_field(line, col, st);
+            return false;
+          }
+        }
+        for (unsigned k = 0; k < 6; ++k)
+          if (r & (1u << k)) vals[k] = v;
+        if (--remaining == 0) return true;
+        p = q;
+      } else {
+        while (p < e && is_pad(*p)) ++p;
+        if (p < e && *p == '"')
+          p += skip_quoted(std::string_view(p, static_cast<std::size_t>(e - p)), 0);
+        while (p < e && !is_sep(*p)) ++p;
+      }
+      // p is at a separator or the end of the line.
+      if (p == e) {
+        report_too_few(col + 1);
+        return false;
+      }
+      if constexpr (Sep == ' ') {
+        while (p < e && is_sep(*p)) ++p;
+      } else {
+        ++p;
+      }
+    }
+  }
+
+  bool parse_line(std::string_view line, std::size_t number, Row& row) {
+    cur_line = number;
+    std::array<double, 6> vals{};
+    bool ok = false;
+    switch (info.separator) {
+      case ',':
+        ok = parse_row<','>(line, vals);
+        break;
+      case ';':
+        ok = parse_row<';'>(line, vals);
+        break;
+      case '\t':
+        ok = parse_row<'\t'>(line, vals);
+        break;
+      default:
+        ok = parse_row<' '>(line, vals);
+        break;
+    }
+    if (!ok) return false;
+    const Eigen::Vector3d m(vals[0], vals[1], vals[2]);
+    row.mag = remap_mag ? options.axes.apply(m) : m;
+    if (info.has_accel) {
+      const Eigen::Vector3d a(vals[3], vals[4], vals[5]);
+      row.accel = remap_accel ? options.accel_axes.apply(a) : a;
+    } else {
+      row.accel.setZero();
+    }
+    row.line = number;
+    return true;
+  }
+
+  bool next(Row& row) {
+    std::string_view line;
+    switch (state) {
+      case State::kFailed:
+        throw *failure;
+      case State::kDone:
+        return false;
+      case State::kDetect: {
+        std::size_t first_no = 0;
+        detect(line, first_no);
+        state = State::kData;
+        if (parse_line(line, first_no, row)) return true;
+        break;
+      }
+      case State::kData:
+        break;
+    }
+    if (have_pending) {
+      have_pending = false;
+      if (parse_line(pending, pending_line, row)) return true;
+    }
+    while (next_line(line)) {
+      if (skip_line(line)) continue;
+      if (parse_line(line, line_no, row)) return true;
+    }
+    state = State::kDone;
+    return false;
+  }
+};
+
+SampleReader::SampleReader(const std::string& path, ReaderOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& d = *impl_;
+  d.name = path == "-" ? "<stdin>" : path;
+  if (!options.columns.empty()) {
+    d.spec_mag = parse_column_spec("--columns", options.columns);
+    d.have_spec_mag = true;
+  }
+  if (!options.accel_columns.empty()) {
+    d.spec_accel = parse_column_spec("--accel-columns", options.accel_columns);
+    d.have_spec_accel = true;
+  }
+  d.buf.resize(std::max<std::size_t>(options.buffer_size, 1));
+  d.remap_mag = !options.axes.is_identity();
+  d.remap_accel = !options.accel_axes.is_identity();
+  d.options = std::move(options);
+  if (path == "-") {
+    d.fp = stdin;
+  } else {
+    d.fp = std::fopen(path.c_str(), "rb");
+    if (!d.fp)
+      throw InputError(d.name, 0, 0,
+                       fmt::format("cannot open the file: {}; check the path and permissions",
+                                   std::strerror(errno)));
+    d.owns_fp = true;
+  }
+}
+
+SampleReader::~SampleReader() = default;
+SampleReader::SampleReader(SampleReader&&) noexcept = default;
+SampleReader& SampleReader::operator=(SampleReader&&) noexcept = default;
+
+bool SampleReader::next(Row& row) {
+  return impl_->next(row);
+}
+const ReaderInfo& SampleReader::info() const {
+  return impl_->info;
+}
+const std::string& SampleReader::name() const {
+  return impl_->name;
+}
+
+std::vector<Eigen::Vector3d> read_magnetometer(const std::string& path,
+                                               const ReaderOptions& options, ReaderInfo* info) {
+  SampleReader reader(path, options);
+  std::vector<Eigen::Vector3d> out;
+  Row row;
+  while (reader.next(row)) out.push_back(row.mag);
+  if (info) *info = reader.info();
+  return out;
+}
+
+}  // namespace magcal::io
