@@ -17,7 +17,8 @@ magcal_add_test(test_core
   core/test_ellipsoid_rls.cpp
   core/test_ellipsoid_fit.cpp
   core/test_ml_fit.cpp
-  core/test_model_selection.cpp)
+  core/test_model_selection.cpp
+  core/test_seed_errata.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The firmware-tier contract, part 1: the core compiles with exceptions and RTTI off, warnings as

@@ -72,7 +72,7 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
     }
   }
   run.note = fmt::format(
-      "model auto chose {}: lowest Bayesian information criterion N ln(RSS/N) + k ln N ({})",
+      "model auto chose {}: lowest Bayesian information criterion N ln(RSS/N) + k ln N, RSS the sum of squared geometric residuals ({})",
       core::to_string(sel.chosen), parts);
   run.extra["model_selection"] = {
       {"criterion", "bic"}, {"bic", bic}, {"chosen", core::to_string(sel.chosen)}};
@@ -152,8 +152,6 @@ std::string refusal_reason(const MethodRun& run, std::size_t samples) {
              "magnet). Record again with full coverage, away from magnets and motors.";
     case FitStatus::kNonFinite:
       return "a sample or an intermediate value is not a finite number.";
-    case FitStatus::kNoProgress:
-      return "the solver could not lower the cost from its start point.";
     default:
       return "";
   }

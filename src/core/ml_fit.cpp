@@ -94,27 +94,48 @@ void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scal
   if (!(w.determinant() > 0)) return;  // outside the positive-definite cone: reject the step
   const Eigen::Vector3d center = n.center.template cast<double>();
   const double inv_scale = 1.0 / static_cast<double>(n.scale);
+  // Jacobian rows are gathered in blocks of kBlock columns and added as one small matrix product:
+  // several times faster than a rank-one update per sample at these sizes. Unused columns of the
+  // last block are zero and add nothing.
+  constexpr int kBlock = 16;
+  Eigen::Matrix<double, N, kBlock> jb;
+  Eigen::Matrix<double, kBlock, 1> rb;
+  int filled = 0;
   double cost = 0;
   for (const auto& x : samples) {
     const Eigen::Vector3d v = (x.template cast<double>() - center) * inv_scale - b;
     const Eigen::Vector3d y = w * v;
     const double ny = y.norm();
     if (!(ny > 0)) continue;  // direction undefined; such a sample carries no information
-    const Eigen::Vector3d u = y / ny;
+    // Two reciprocals instead of a dozen divisions: the loop is bound by their latency.
+    const double inv_ny = 1.0 / ny;
+    const Eigen::Vector3d u = y * inv_ny;
     const Eigen::Vector3d z = w * u;
     const double g = z.norm();
-    const double r = (ny - 1.0) / g;
+    const double inv_g = 1.0 / g;
+    const double r = (ny - 1.0) * inv_g;
     const Eigen::Vector3d wz = w * z;
     const Eigen::Vector3d p = wz - u * u.dot(wz);
-    Eigen::Matrix<double, N, 1> j;
-    j.template head<3>() = (-z + (r / (ny * g)) * (w * p)) / g;
+    const double r_g = r * inv_g;
+    auto j = jb.col(filled);
+    j.template head<3>() = (r_g * inv_ny * (w * p) - z) * inv_g;
     j.template tail<K>() =
-        (sym_pattern<K>(u, v) - (r / g) * (sym_pattern<K>(z, u) + sym_pattern<K>(p, v) / ny)) / g;
-    e->jtj.template selfadjointView<Eigen::Lower>().rankUpdate(j);
-    e->jtr += j * r;
+        (sym_pattern<K>(u, v) - r_g * (sym_pattern<K>(z, u) + inv_ny * sym_pattern<K>(p, v))) *
+        inv_g;
+    rb(filled) = r;
     cost += r * r;
+    if (++filled == kBlock) {
+      e->jtj.noalias() += jb * jb.transpose();
+      e->jtr.noalias() += jb * rb;
+      filled = 0;
+    }
   }
-  e->jtj = e->jtj.template selfadjointView<Eigen::Lower>();
+  if (filled > 0) {
+    jb.rightCols(kBlock - filled).setZero();
+    rb.tail(kBlock - filled).setZero();
+    e->jtj.noalias() += jb * jb.transpose();
+    e->jtr.noalias() += jb * rb;
+  }
   e->cost = 0.5 * cost;
 }
 

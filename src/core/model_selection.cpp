@@ -23,7 +23,8 @@ ModelSelection<Scalar> fit_ml_auto(std::span<const Vector3<Scalar>> samples,
   diag = usable(full.status) ? refine_ml(samples, full.calibration, o) : fit_ml(samples, o);
 
   o.model = ModelKind::kOffset;
-  sel.fits[static_cast<int>(ModelKind::kOffset)] = fit_ml(samples, o);
+  auto& offset = sel.fits[static_cast<int>(ModelKind::kOffset)];
+  offset = usable(full.status) ? refine_ml(samples, full.calibration, o) : fit_ml(samples, o);
 
   const double n = static_cast<double>(samples.size());
   double best = std::numeric_limits<double>::infinity();

@@ -1,19 +1,21 @@
 // magcal/core/ml_fit.hpp - maximum-likelihood (geometric) calibration by Levenberg-Marquardt.
 //
-// Minimises  sum_i r_i^2,  r_i = |W (x_i - b)| - F  over the hard-iron offset b and the symmetric
-// soft iron W (model kOffset: W = s I; kDiagonal; kFull: 6 entries), with the scale fixed. For
-// isotropic Gaussian noise on |m_cal| this is the maximum-likelihood estimate; unlike the algebraic
-// fits it is not biased by noise or by partial coverage to first order.
+// Fits the hard-iron offset b and the symmetric soft iron W (model kOffset: W = s I; kDiagonal;
+// kFull: 6 entries) with F, by minimising the sum of squared geometric residuals
 //
-// The scale is fixed by det(W) = 1 (the pair (W, F) is otherwise only defined up to a common
-// factor, and the cost is not invariant under it: the gauge must be the documented one). Internally
-// the samples are normalised (normalization.hpp) and the unknowns are b and an unnormalised
-// symmetric W_u, mapped to W = s W_u, F = s with s = det(W_u)^(-1/3): every parameter vector is
-// then a valid det(W) = 1 calibration and none is redundant. With v = x - b, y = W_u v, u = y / |y|
-// and r = s (|y| - 1), the analytic Jacobian is
-//     dr/db = -s (W_u u)^T,
-//     dr/dw = s d|y|/dw + (|y| - 1) ds/dw,   d|y|/dW_jj = u_j v_j,  d|y|/dW_jk = u_j v_k + u_k v_j,
-//     ds/dw = -(s / 3) tr(W_u^-1 dW_u/dw)     (for W_u = k I: d|y|/dk = u . v).
+//     r_i = (|W (x_i - b)| - F) / |W u_i|,     u_i = W (x_i - b) / |W (x_i - b)|,
+//
+// the first-order Euclidean distance of sample x_i from the fitted ellipsoid (|W (x - b)| - F
+// divided by the norm of its gradient in x). For isotropic Gaussian sensor noise this is the
+// maximum-likelihood estimate to first order. The plain residual |W (x_i - b)| - F, which the
+// issue text first wrote down, is not: its expected noise term sigma^2 |W u|^2 depends on W, which
+// biases the shape and through it b whenever coverage is partial (measured in docs/model.md: the
+// plain cost's hard-iron error stops shrinking with N, the geometric one reaches the Cramer-Rao
+// bound). The distance is invariant to the scale of (W, F); the result is reported with det(W) = 1.
+//
+// Internally the samples are normalised (normalization.hpp) and the unknowns are b and an
+// unnormalised symmetric W_u with |W_u (x - b)| = 1 on the ellipsoid (then W = W_u / det^(1/3),
+// F = 1 / det^(1/3)). The analytic Jacobian is written out in ml_fit.cpp (evaluate()).
 // Each iteration is one pass over the samples accumulating J^T J (at most 9x9), J^T r and the cost:
 // O(N) time, O(1) memory; no N x 9 Jacobian is ever stored. The damped step solves
 // (J^T J + lambda diag(J^T J)) delta = -J^T r; lambda is divided by 10 after an accepted step and
@@ -21,10 +23,13 @@
 //
 // Stopping rules (Status): kConverged when |delta| <= step_tolerance (|theta| + step_tolerance), or
 // the relative cost decrease of an accepted step is below cost_tolerance, or the cost is zero to
-// rounding; kMaxIterations after max_iterations passes; kDegenerate when J^T J is singular at the
-// start (the data cannot fix the model); kNotAnEllipsoid when the solution's W is indefinite.
+// rounding, or lambda exceeds 1e16 (no direction lowers the cost: a minimum); kMaxIterations after
+// max_iterations passes; kDegenerate when J^T J is singular at the start (the data cannot fix the
+// model) or the damped system stays singular; kNotAnEllipsoid when the start's or the solution's W
+// is not positive definite.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <limits>
 #include <span>
@@ -37,8 +42,13 @@ template <typename Scalar>
 struct MlFitOptions {
   ModelKind model = ModelKind::kFull;
   int max_iterations = 100;  ///< Passes over the data (each is one LM iteration).
-  Scalar step_tolerance = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
-  Scalar cost_tolerance = Scalar(10) * std::numeric_limits<Scalar>::epsilon();
+  /// Stop when |delta| <= step_tolerance (|theta| + step_tolerance), theta in normalised units
+  /// (about 1 = the field radius): 1e-10 of the field is far below any sensor's noise.
+  Scalar step_tolerance =
+      std::max(Scalar(1e-10), Scalar(100) * std::numeric_limits<Scalar>::epsilon());
+  /// Stop when an accepted step lowers the cost by less than this fraction.
+  Scalar cost_tolerance =
+      std::max(Scalar(1e-12), Scalar(10) * std::numeric_limits<Scalar>::epsilon());
   Scalar initial_lambda = Scalar(1e-4);
 };
 
@@ -59,7 +69,8 @@ MlFitSummary<Scalar> refine_ml(std::span<const Vector3<Scalar>> samples,
                                const MlFitOptions<Scalar>& options = {});
 
 /// The `ml` method: start from the algebraic ellipsoid fit (or, when it fails or the model is
-/// kOffset, from the Gauss-Newton sphere fit) and refine by refine_ml.
+/// kOffset, from the Gauss-Newton sphere fit) and refine by refine_ml. Fewer samples than the
+/// model's parameters plus one: kTooFewSamples.
 template <typename Scalar>
 MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
                             const MlFitOptions<Scalar>& options = {});

@@ -2,12 +2,13 @@
 //
 // The three ML models are nested (offset, 4 parameters; diagonal, 6; full, 9). Each is fitted and
 // scored by the Bayesian information criterion of its Gaussian residuals,
-//     BIC = N ln(RSS / N) + k ln N,      RSS = sum_i (|W (x_i - b)| - F)^2,
+//     BIC = N ln(RSS / N) + k ln N,      RSS = sum_i r_i^2  (the ML fit's geometric residuals),
 // and the model with the lowest BIC is chosen: a larger model must lower the residual variance by a
 // factor exp(-(dk ln N) / N) to be preferred, so extra parameters are paid for in evidence. RSS / N
 // is floored at (1e-12 F)^2 so that noise-free data (RSS = 0 to rounding) picks the smallest exact
-// model. The full model starts from the ellipsoid fit, the diagonal one from the full result's
-// diagonal, the offset one from the sphere fit.
+// model. The full model starts from the ellipsoid fit (fit_ml), the diagonal and offset ones from
+// the full result projected onto them (its diagonal; cbrt(det W) I), so the three fits cost little
+// more than one.
 #pragma once
 
 #include <array>

@@ -6,13 +6,15 @@
 // is [-u_i^T, -1] with u_i = (x_i - c) / |x_i - c|, the step is delta = -(J^T J)^-1 J^T r (a 4x4
 // solve; the seed prints a scalar division with the wrong sign). With fix_radius, R is held at the
 // given value and the step is 3x3. A step that does not lower the cost is halved (at most 30
-// times). The iteration stops when the NORM of the step is below step_tolerance (in normalised
+// times; when no halving lowers it the current point is a minimum to rounding and the fit stops as
+// converged). The iteration stops when the NORM of the step is below step_tolerance (in normalised
 // units, see normalization.hpp) or after max_iterations. Start: the linear (Kasa) sphere fit
 // |x|^2 = 2 c.x + (R^2 - |c|^2), which is exact on noise-free data.
 //
 // Model kind kOffset: W = I and F = R (with fix_radius, F = the given radius).
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <limits>
 #include <span>
@@ -25,7 +27,8 @@ template <typename Scalar>
 struct SphereFitOptions {
   int max_iterations = 50;  ///< Gauss-Newton iterations at most.
   /// Stop when |delta| < step_tolerance, delta in normalised units (about 1 = the field radius).
-  Scalar step_tolerance = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
+  Scalar step_tolerance =
+      std::max(Scalar(1e-10), Scalar(100) * std::numeric_limits<Scalar>::epsilon());
   bool fix_radius = false;    ///< Hold R at `radius` instead of estimating it.
   Scalar radius = Scalar(0);  ///< Input units; used only with fix_radius (must be > 0).
 };

@@ -23,7 +23,6 @@ enum class FitStatus {
   kNotAnEllipsoid,  ///< The fitted quadric is not an ellipsoid (seed RLS: c2 <= 0, c4 <= 0 or G <=
                     ///< 0).
   kNonFinite,       ///< A sample or an intermediate value is NaN or infinite.
-  kNoProgress,      ///< The damped solver could not reduce the cost from its start point.
 };
 
 /// Stable lower-case name used in JSON (`quality.status`) and in messages.
@@ -41,8 +40,6 @@ constexpr const char* to_string(FitStatus s) {
       return "not_an_ellipsoid";
     case FitStatus::kNonFinite:
       return "non_finite";
-    case FitStatus::kNoProgress:
-      return "no_progress";
   }
   return "unknown";
 }
