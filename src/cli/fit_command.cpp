@@ -216,7 +216,7 @@ void add_fit_command(CLI::App& app, int* exit_code) {
                   "Iteration limit of sphere-newton and ml (default 50 and 100)");
   cmd->add_option("--tolerance", args->settings.tolerance,
                   "Stop when the update norm falls below this (normalised units, about the\n"
-                  "field radius = 1; default 100 x machine epsilon)");
+                  "field radius = 1; default 1e-10)");
   cmd->add_option("--forgetting-factor", args->settings.forgetting_factor,
                   "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
       ->capture_default_str();

@@ -72,7 +72,8 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
     }
   }
   run.note = fmt::format(
-      "model auto chose {}: lowest Bayesian information criterion N ln(RSS/N) + k ln N, RSS the sum of squared geometric residuals ({})",
+      "model auto chose {}: lowest Bayesian information criterion N ln(RSS/N) + k ln N, RSS the "
+      "sum of squared geometric residuals ({})",
       core::to_string(sel.chosen), parts);
   run.extra["model_selection"] = {
       {"criterion", "bic"}, {"bic", bic}, {"chosen", core::to_string(sel.chosen)}};
