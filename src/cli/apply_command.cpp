@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "commands.hpp"
+#include "input_options.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/input_error.hpp"
@@ -21,10 +22,8 @@ namespace {
 
 struct ApplyArgs {
   std::string calibration;
-  std::string input = "-";
+  InputArgs in;
   std::string output;
-  std::string columns, axes;
-  bool skip_bad_rows = false;
 };
 
 int run_apply(const ApplyArgs& a) {
@@ -36,10 +35,8 @@ int run_apply(const ApplyArgs& a) {
     return kExitInput;
   }
   io::ReaderOptions ro;
-  ro.columns = a.columns;
-  ro.skip_bad_rows = a.skip_bad_rows;
   try {
-    if (!a.axes.empty()) ro.axes = io::AxisRemap::parse(a.axes);
+    ro = a.in.reader_options();
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());
     return kExitUsage;
@@ -51,7 +48,7 @@ int run_apply(const ApplyArgs& a) {
       file.emplace(a.output);
       out = file->stream();
     }
-    io::SampleReader reader(a.input, ro);
+    io::SampleReader reader(a.in.file, ro);
     io::Row row;
     bool header = false;
     while (reader.next(row)) {
@@ -73,6 +70,9 @@ int run_apply(const ApplyArgs& a) {
   } catch (const io::InputError& e) {
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());
     return kExitInput;
+  } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns
+    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    return kExitUsage;
   } catch (const std::system_error& e) {
     if (e.code().value() == EPIPE) return kExitOk;  // the reader went away (| head)
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());
@@ -94,13 +94,8 @@ void add_apply_command(CLI::App& app, int* exit_code) {
       "columns mx,my,mz,norm (standard output, or --output written atomically).");
   cmd->add_option("-c,--calibration", args->calibration, "Calibration JSON from 'magcal fit -o'")
       ->required();
-  cmd->add_option("file", args->input, "Input file, or - for standard input")
-      ->capture_default_str();
+  add_input_options(cmd, &args->in);
   cmd->add_option("-o,--output", args->output, "Write the CSV here instead of standard output");
-  cmd->add_option("--columns", args->columns, "Magnetometer columns (names or 1-based indices)");
-  cmd->add_option("--axes", args->axes,
-                  "Axis remap, as given to 'magcal fit' (the calibration's frame)");
-  cmd->add_flag("--skip-bad-rows", args->skip_bad_rows, "Skip and count unreadable rows");
   cmd->callback([args, exit_code]() { *exit_code = run_apply(*args); });
 }
 

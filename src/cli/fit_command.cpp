@@ -8,6 +8,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "input_options.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -19,12 +20,10 @@ namespace magcal::cli {
 namespace {
 
 struct FitArgs {
-  std::string input = "-";
+  InputArgs in;
   std::string method = "ml";
   FitSettings settings;
   double field_strength = 0;
-  std::string columns, axes;
-  bool skip_bad_rows = false;
   std::string output;
   bool json = false;
   bool compare = false;
@@ -32,7 +31,7 @@ struct FitArgs {
 };
 
 io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
-                                  const io::ReaderInfo& info, const std::string& input) {
+                                  const io::ReaderInfo& info, const std::string& display) {
   io::CalibrationRecord rec;
   rec.calibration = run.calibration;
   rec.method = run.method;
@@ -47,7 +46,7 @@ io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::V
   rec.quality.status = core::to_string(run.status);
   rec.extra = run.extra;
   rec.extra["input"] = {
-      {"file", input == "-" ? "<stdin>" : input},
+      {"file", display},
       {"columns", {info.mag_column_names[0], info.mag_column_names[1], info.mag_column_names[2]}}};
   return rec;
 }
@@ -99,10 +98,8 @@ void print_compare(std::span<const Eigen::Vector3d> samples, const FitArgs& a) {
 
 int run_fit(FitArgs a) {
   io::ReaderOptions ro;
-  ro.columns = a.columns;
-  ro.skip_bad_rows = a.skip_bad_rows;
   try {
-    if (!a.axes.empty()) ro.axes = io::AxisRemap::parse(a.axes);
+    ro = a.in.reader_options();
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitUsage;
@@ -124,12 +121,15 @@ int run_fit(FitArgs a) {
   std::vector<Eigen::Vector3d> samples;
   io::ReaderInfo info;
   try {
-    samples = io::read_magnetometer(a.input, ro, &info);
+    samples = io::read_magnetometer(a.in.file, ro, &info);
   } catch (const io::InputError& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitInput;
+  } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns
+    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    return kExitUsage;
   }
-  const std::string display = a.input == "-" ? "<stdin>" : a.input;
+  const std::string display = a.in.display_name();
   if (!a.quiet) {
     fmt::print(stderr, "magcal fit: read {} samples from {} (columns {}, {}, {}", samples.size(),
                display, info.mag_column_names[0], info.mag_column_names[1],
@@ -160,7 +160,7 @@ int run_fit(FitArgs a) {
                  "magcal fit: warning: stopped at the iteration limit ({}) before the stopping "
                  "rule was met; raise --max-iterations\n",
                  run.iterations);
-    const io::CalibrationRecord rec = make_record(run, span, info, a.input);
+    const io::CalibrationRecord rec = make_record(run, span, info, display);
     if (!a.output.empty()) {
       try {
         io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
@@ -197,8 +197,7 @@ void add_fit_command(CLI::App& app, int* exit_code) {
       "squares, axis-aligned), sphere-newton (hard iron only, Gauss-Newton), minmax (per-axis\n"
       "extremes). Exit codes: 0 ok, 2 usage, 3 bad input, 4 refused (data cannot support the\n"
       "fit; the message says why), 5 output not written.");
-  cmd->add_option("file", args->input, "Input file, or - for standard input")
-      ->capture_default_str();
+  add_input_options(cmd, &args->in);
   cmd->add_option("-m,--method", args->method, "Fitting method")
       ->check(CLI::IsMember(method_names()))
       ->capture_default_str();
@@ -220,14 +219,6 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--forgetting-factor", args->settings.forgetting_factor,
                   "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
       ->capture_default_str();
-  cmd->add_option("--columns", args->columns,
-                  "Magnetometer columns: three header names or 1-based indices, e.g.\n"
-                  "mag_x,mag_y,mag_z or 3,4,5");
-  cmd->add_option("--axes", args->axes,
-                  "Remap sensor axes: the i-th item names the input axis (with sign) that\n"
-                  "becomes axis i, e.g. x,-y,-z. The calibration is in the remapped frame.");
-  cmd->add_flag("--skip-bad-rows", args->skip_bad_rows,
-                "Skip and count unreadable rows instead of stopping at the first");
   cmd->add_option("-o,--output", args->output,
                   "Write the calibration JSON here (atomically: a failed run leaves an existing\n"
                   "file untouched)");

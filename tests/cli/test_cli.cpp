@@ -215,3 +215,16 @@ TEST_F(Cli, ApplyIntoAClosedPipeIsQuiet) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, MalformedColumnsIsAUsageError) {
+  const Result r = run("fit --columns a,b '" + kQmc + "'");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--columns"), std::string::npos) << r.err;
+  const Result missing = run("fit --columns a,b,c '" + kQmc + "'");
+  EXPECT_EQ(missing.code, 3);
+  EXPECT_NE(missing.err.find("no column named 'a'"), std::string::npos) << missing.err;
+}
+
+}  // namespace

@@ -1,0 +1,44 @@
+// The input options every subcommand that reads samples shares: FILE, --columns, --axes,
+// --skip-bad-rows.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "magcal/io/sample_reader.hpp"
+
+namespace magcal::cli {
+
+struct InputArgs {
+  std::string file = "-";
+  std::string columns;
+  std::string axes;
+  bool skip_bad_rows = false;
+
+  /// The reader's options. Throws std::invalid_argument (a usage error) for a malformed --axes.
+  io::ReaderOptions reader_options() const {
+    io::ReaderOptions ro;
+    ro.columns = columns;
+    ro.skip_bad_rows = skip_bad_rows;
+    if (!axes.empty()) ro.axes = io::AxisRemap::parse(axes);
+    return ro;
+  }
+
+  /// `<stdin>` or the path, as messages name the input.
+  std::string display_name() const { return file == "-" ? "<stdin>" : file; }
+};
+
+inline void add_input_options(CLI::App* cmd, InputArgs* a) {
+  cmd->add_option("file", a->file, "Input file, or - for standard input")->capture_default_str();
+  cmd->add_option("--columns", a->columns,
+                  "Magnetometer columns: three header names or 1-based indices, e.g.\n"
+                  "mag_x,mag_y,mag_z or 3,4,5");
+  cmd->add_option("--axes", a->axes,
+                  "Remap sensor axes: the i-th item names the input axis (with sign) that\n"
+                  "becomes axis i, e.g. x,-y,-z. A calibration is in the remapped frame: give\n"
+                  "'apply' the same remap as 'fit'.");
+  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows,
+                "Skip and count unreadable rows instead of stopping at the first");
+}
+
+}  // namespace magcal::cli
