@@ -48,6 +48,7 @@ if(MAGCAL_BUILD_DESKTOP)
   find_package(fmt REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
   find_package(CLI11 REQUIRED)
+  find_package(Threads REQUIRED)
 
   add_library(magcal_io
               src/io/sample_reader.cpp
@@ -57,7 +58,8 @@ if(MAGCAL_BUILD_DESKTOP)
   set_target_properties(magcal_io PROPERTIES EXPORT_NAME io OUTPUT_NAME magcal_io)
   target_include_directories(magcal_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:include>)
-  target_link_libraries(magcal_io PUBLIC magcal::core nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
+  target_link_libraries(magcal_io PUBLIC magcal::core nlohmann_json::nlohmann_json Threads::Threads
+                                PRIVATE fmt::fmt)
   target_compile_options(magcal_io PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
 
   add_executable(magcal

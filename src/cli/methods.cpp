@@ -10,6 +10,7 @@
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
 #include "magcal/core/sphere_fit.hpp"
+#include "magcal/io/thread_runner.hpp"
 
 namespace magcal::cli {
 
@@ -33,7 +34,9 @@ ModelKind parse_model(const std::string& m) {
 }
 
 MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s) {
+  const io::ThreadRunner threads;
   core::MlFitOptions<double> o;
+  o.runner = threads.get();
   if (s.max_iterations > 0) o.max_iterations = s.max_iterations;
   if (s.tolerance > 0) o.step_tolerance = s.tolerance;
   MethodRun run;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -83,8 +84,8 @@ Eigen::Matrix<double, K, 1> sym_pattern(const Eigen::Vector3d& a, const Eigen::V
 //     dg/db = -W_u p / (|y| g),  dg/dw = (sym(z, u) + sym(p, v) / |y|) / g,
 //     dr = (d|y| - r dg) / g.
 template <typename Scalar, int K>
-void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
-              const Eigen::Matrix<double, 3 + K, 1>& theta, Evaluation<K>* e) {
+void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                const Eigen::Matrix<double, 3 + K, 1>& theta, Evaluation<K>* e) {
   constexpr int N = 3 + K;
   const Eigen::Vector3d b = theta.template head<3>();
   const Eigen::Matrix3d w = shape_matrix<K>(Eigen::Matrix<double, K, 1>(theta.template tail<K>()));
@@ -139,6 +140,46 @@ void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scal
   e->cost = 0.5 * cost;
 }
 
+// One pass over all samples: in the calling thread, or split over the runner's tasks.
+template <typename Scalar, int K>
+void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+              const Eigen::Matrix<double, 3 + K, 1>& theta, const TaskRunner* runner,
+              Evaluation<K>* e) {
+  // Below this many samples per chunk, starting tasks costs more than it saves.
+  constexpr std::size_t kMinChunk = 16384;
+  int tasks = runner && runner->run ? std::min(runner->max_tasks, TaskRunner::kMaxTasks) : 1;
+  tasks =
+      static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(tasks, 1)),
+                                             std::max<std::size_t>(samples.size() / kMinChunk, 1)));
+  if (tasks <= 1) {
+    accumulate<Scalar, K>(samples, n, theta, e);
+    return;
+  }
+  struct Job {
+    std::span<const Vector3<Scalar>> samples;
+    const Normalization<Scalar>* n;
+    const Eigen::Matrix<double, 3 + K, 1>* theta;
+    int tasks;
+    std::array<Evaluation<K>, TaskRunner::kMaxTasks> partial;
+  } job{samples, &n, &theta, tasks, {}};
+  runner->run(
+      runner->self, tasks,
+      [](void* context, int i) {
+        Job& j = *static_cast<Job*>(context);
+        const std::size_t size = j.samples.size(), t = static_cast<std::size_t>(j.tasks);
+        const std::size_t begin = size * static_cast<std::size_t>(i) / t;
+        const std::size_t end = size * static_cast<std::size_t>(i + 1) / t;
+        accumulate<Scalar, K>(j.samples.subspan(begin, end - begin), *j.n, *j.theta, &j.partial[i]);
+      },
+      &job);
+  *e = job.partial[0];
+  for (int i = 1; i < tasks; ++i) {
+    e->jtj += job.partial[i].jtj;
+    e->jtr += job.partial[i].jtr;
+    e->cost += job.partial[i].cost;
+  }
+}
+
 template <typename Scalar, int K>
 MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> samples,
                                          const Normalization<Scalar>& n,
@@ -158,7 +199,7 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   theta.template tail<K>() = shape_params<K>(w0);
 
   Evaluation<K> cur;
-  evaluate<Scalar, K>(samples, n, theta, &cur);
+  evaluate<Scalar, K>(samples, n, theta, options.runner, &cur);
   const double scale2 = static_cast<double>(n.scale) * static_cast<double>(n.scale);
   s.initial_cost = static_cast<Scalar>(cur.cost * scale2);
   if (!std::isfinite(cur.cost)) {
@@ -195,7 +236,7 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
       continue;
     }
     const VecN theta_try = theta + delta;
-    evaluate<Scalar, K>(samples, n, theta_try, &trial);
+    evaluate<Scalar, K>(samples, n, theta_try, options.runner, &trial);
     s.iterations = it + 1;
     const bool small_step = delta.norm() <= step_tol * (theta.norm() + step_tol);
     if (trial.cost < cur.cost) {

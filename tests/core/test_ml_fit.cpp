@@ -179,6 +179,30 @@ TEST_F(MlProperty, RescaledFieldStrength) {
   EXPECT_NEAR((c.apply(samples_[0])).norm(), 50.0, 50.0 * 0.05);
 }
 
+TEST(MlFit, SplitPassesGiveTheSameAnswer) {
+  // A runner that executes the chunk tasks out of order in this thread: the fit must merge the
+  // partial sums into the same solution as a single pass.
+  core::TaskRunner reverse;
+  reverse.max_tasks = 4;
+  int calls = 0;
+  reverse.self = &calls;
+  reverse.run = [](void* self, int count, void (*task)(void*, int), void* context) {
+    ++*static_cast<int*>(self);
+    for (int i = count - 1; i >= 0; --i) task(context, i);
+  };
+  std::mt19937_64 rng(91);
+  const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 3.0, 1.5);
+  const Samples s = make_samples(truth, 100000, 0.5, rng);
+  core::MlFitOptions<double> o;
+  const auto single = core::fit_ml<double>(std::span<const Eigen::Vector3d>(s), o);
+  o.runner = &reverse;
+  const auto split = core::fit_ml<double>(std::span<const Eigen::Vector3d>(s), o);
+  ASSERT_EQ(split.status, core::FitStatus::kConverged);
+  EXPECT_GT(calls, 0);
+  EXPECT_LT((split.calibration.hard_iron - single.calibration.hard_iron).norm() / 50.0, 1e-9);
+  EXPECT_LT(rel_err(split.calibration.soft_iron, single.calibration.soft_iron), 1e-9);
+}
+
 TEST(MlFit, FloatInstantiationIsAccurate) {
   std::mt19937_64 rng(90);
   const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 3.0, 1.5);

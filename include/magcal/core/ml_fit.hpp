@@ -35,6 +35,7 @@
 #include <span>
 
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/task_runner.hpp"
 
 namespace magcal::core {
 
@@ -50,6 +51,8 @@ struct MlFitOptions {
   Scalar cost_tolerance =
       std::max(Scalar(1e-12), Scalar(10) * std::numeric_limits<Scalar>::epsilon());
   Scalar initial_lambda = Scalar(1e-4);
+  /// Optional: lets each pass run on several cores (task_runner.hpp). Not owned; may be null.
+  const TaskRunner* runner = nullptr;
 };
 
 template <typename Scalar>
