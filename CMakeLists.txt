@@ -77,6 +77,11 @@ if(MAGCAL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+option(MAGCAL_BUILD_EXAMPLES "Build the examples" ${MAGCAL_MASTER_PROJECT})
+if(MAGCAL_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
 if(MAGCAL_BUILD_BENCH AND MAGCAL_BUILD_DESKTOP)
   add_subdirectory(bench)
 endif()

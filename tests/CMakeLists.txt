@@ -54,3 +54,9 @@ if(MAGCAL_BUILD_DESKTOP)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_cli magcal)
 endif()
+
+# The build contract: an installed magcal is usable from another project through find_package.
+if(MAGCAL_BUILD_DESKTOP AND MAGCAL_INSTALL)
+  add_test(NAME find_package_consumer
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+endif()

@@ -100,6 +100,7 @@ TEST(MlFit, NoisyHardIronErrorMatchesItsStatisticalExpectation) {
     sum += d2;
   }
   const double mean = sum / seeds;
+  RecordProperty("mean_normalised_squared_error", std::to_string(mean));
   EXPECT_GT(mean, 1.5);
   EXPECT_LT(mean, 4.5);
 }
@@ -118,6 +119,8 @@ TEST(MlFit, AtLeastTwiceAsAccurateAsTheAlgebraicFitUnderLimitedTilt) {
     sq_alg += (alg.calibration.hard_iron - truth.hard_iron).squaredNorm();
   }
   const double rmse_ml = std::sqrt(sq_ml / 20), rmse_alg = std::sqrt(sq_alg / 20);
+  RecordProperty("rmse_ml", std::to_string(rmse_ml));
+  RecordProperty("rmse_ellipsoid", std::to_string(rmse_alg));
   EXPECT_LT(2.0 * rmse_ml, rmse_alg) << "ml " << rmse_ml << " ellipsoid " << rmse_alg;
 }
 

@@ -1,0 +1,6 @@
+# Examples build and run in CI (each is also a CTest test that checks its own result).
+add_executable(example_streaming_calibration streaming_calibration.cpp)
+target_link_libraries(example_streaming_calibration PRIVATE magcal::core)
+if(MAGCAL_BUILD_TESTS)
+  add_test(NAME example_streaming_calibration COMMAND example_streaming_calibration)
+endif()
