@@ -22,13 +22,14 @@ magcal_add_test(test_core
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The firmware-tier contract, part 1: the core compiles with exceptions and RTTI off, warnings as
-# errors, in double and in float.
+# errors, in double and in float; -Wdouble-promotion catches a float path silently computing in
+# double (the core's double accumulators for float samples are explicit casts).
 add_library(magcal_core_strict OBJECT ${MAGCAL_CORE_SOURCES_ABS} core/strict_instantiation.cpp)
 target_include_directories(magcal_core_strict PRIVATE ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(magcal_core_strict PRIVATE Eigen3::Eigen)
 target_compile_features(magcal_core_strict PRIVATE cxx_std_20)
 target_compile_options(magcal_core_strict PRIVATE
-  -fno-exceptions -fno-rtti -Werror -Wall -Wextra -Wpedantic
+  -fno-exceptions -fno-rtti -Werror -Wall -Wextra -Wpedantic -Wdouble-promotion
   # GCC 12 false positive inside Eigen 3.4's LDLT (old_sign_vector), not in magcal code.
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 

@@ -2,7 +2,10 @@
 // --skip-bad-rows.
 #pragma once
 
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
+#include <stdexcept>
 #include <string>
 
 #include "magcal/io/sample_reader.hpp"
@@ -15,8 +18,13 @@ struct InputArgs {
   std::string axes;
   bool skip_bad_rows = false;
 
-  /// The reader's options. Throws std::invalid_argument (a usage error) for a malformed --axes.
+  /// The reader's options. Throws std::invalid_argument (a usage error) for a malformed --axes,
+  /// or when the input is standard input and that is a terminal (nobody is piping samples in).
   io::ReaderOptions reader_options() const {
+    if (file == "-" && ::isatty(STDIN_FILENO))
+      throw std::invalid_argument(
+          "no input: give a FILE, or pipe samples into standard input (e.g. 'cat log.csv | "
+          "magcal fit -')");
     io::ReaderOptions ro;
     ro.columns = columns;
     ro.skip_bad_rows = skip_bad_rows;

@@ -76,7 +76,7 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
       if (!(dist > 0)) continue;  // a sample exactly at the centre has no defined direction
       Eigen::Matrix<A, 4, 1> jrow;
       jrow << -d / dist, A(-1);
-      const A ri = dist - r;
+      const A ri = dist - static_cast<A>(r);
       h.noalias() += jrow * jrow.transpose();
       g += jrow * ri;
     }

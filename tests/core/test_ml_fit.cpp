@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "../support/synthetic.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/residuals.hpp"
@@ -180,6 +182,55 @@ TEST_F(MlProperty, RescaledFieldStrength) {
       core::residual_stats<double>(base_.calibration, std::span<const Eigen::Vector3d>(samples_));
   EXPECT_NEAR(res.rms_percent, res0.rms_percent, 1e-9);
   EXPECT_NEAR((c.apply(samples_[0])).norm(), 50.0, 50.0 * 0.05);
+}
+
+// The geometric cost, written out here independently of the library: sum of
+// ((|W (x - b)| - F) / |W u|)^2 over the samples, theta = [b, W00 W11 W22 W12 W02 W01, F].
+double geometric_cost(const Samples& s, const Eigen::Matrix<double, 10, 1>& th) {
+  Eigen::Matrix3d w;
+  w << th(3), th(8), th(7), th(8), th(4), th(6), th(7), th(6), th(5);
+  double c = 0;
+  for (const auto& x : s) {
+    const Eigen::Vector3d y = w * (x - th.head<3>());
+    const double r = (y.norm() - th(9)) / (w * y.normalized()).norm();
+    c += r * r;
+  }
+  return c;
+}
+
+Eigen::Matrix<double, 10, 1> numeric_gradient(const Samples& s,
+                                              const Eigen::Matrix<double, 10, 1>& th) {
+  Eigen::Matrix<double, 10, 1> g;
+  for (int k = 0; k < 10; ++k) {
+    const double h = 1e-6 * std::max(1.0, std::abs(th(k)));
+    Eigen::Matrix<double, 10, 1> tp = th, tm = th;
+    tp(k) += h;
+    tm(k) -= h;
+    g(k) = (geometric_cost(s, tp) - geometric_cost(s, tm)) / (2 * h);
+  }
+  return g;
+}
+
+TEST(MlFit, SolutionIsAStationaryPointOfTheGeometricCost) {
+  // Checks the analytic Jacobian through its consequence: the LM fixed point J^T r = 0 must be
+  // where the numerically differentiated cost has zero gradient in every direction.
+  std::mt19937_64 rng(92);
+  const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 2.0, 1.7);
+  const Samples s = make_samples(truth, 2000, 1.0, rng, Coverage::kCapped45);
+  const auto r = fit(s, ModelKind::kFull);
+  ASSERT_EQ(r.status, core::FitStatus::kConverged);
+  const auto& c = r.calibration;
+  Eigen::Matrix<double, 10, 1> th;
+  th << c.hard_iron, c.soft_iron(0, 0), c.soft_iron(1, 1), c.soft_iron(2, 2), c.soft_iron(1, 2),
+      c.soft_iron(0, 2), c.soft_iron(0, 1), c.field_strength;
+  Eigen::Matrix<double, 10, 1> off = th;
+  off(0) += 0.02 * 50.0;  // 1 uT away
+  const double g_solution = numeric_gradient(s, th).norm();
+  const double g_off = numeric_gradient(s, off).norm();
+  char ratio[32];
+  std::snprintf(ratio, sizeof ratio, "%.3g", g_solution / g_off);
+  RecordProperty("gradient_ratio", ratio);
+  EXPECT_LT(g_solution, 1e-4 * g_off);
 }
 
 TEST(MlFit, SplitPassesGiveTheSameAnswer) {
