@@ -27,10 +27,23 @@ set(MAGCAL_CORE_SOURCES
     src/core/ellipsoid_rls.cpp
     src/core/ellipsoid_fit.cpp
     src/core/ml_fit.cpp
-    src/core/model_selection.cpp)
+    src/core/model_selection.cpp
+    src/core/geomag.cpp)
 
 list(TRANSFORM MAGCAL_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/
      OUTPUT_VARIABLE MAGCAL_CORE_SOURCES_ABS)
+
+# The WMM / IGRF coefficients as constexpr tables, generated (and checked) at configure time from
+# data/geomag/; the core parses no text at run time.
+include(cmake/embed_geomag.cmake)
+set(MAGCAL_GEOMAG_COEFFICIENTS ${CMAKE_CURRENT_BINARY_DIR}/generated/geomag_coefficients.cpp)
+magcal_embed_geomag(OUTPUT ${MAGCAL_GEOMAG_COEFFICIENTS}
+                    HEADER ${CMAKE_CURRENT_SOURCE_DIR}/src/core/geomag_coefficients.hpp
+                    WMM2025 ${CMAKE_CURRENT_SOURCE_DIR}/data/geomag/WMM2025.COF
+                    WMM2020 ${CMAKE_CURRENT_SOURCE_DIR}/data/geomag/WMM2020.COF
+                    IGRF14 ${CMAKE_CURRENT_SOURCE_DIR}/data/geomag/IGRF14.shc)
+list(APPEND MAGCAL_CORE_SOURCES ${MAGCAL_GEOMAG_COEFFICIENTS})
+list(APPEND MAGCAL_CORE_SOURCES_ABS ${MAGCAL_GEOMAG_COEFFICIENTS})
 add_library(magcal_core ${MAGCAL_CORE_SOURCES})
 add_library(magcal::core ALIAS magcal_core)
 set_target_properties(magcal_core PROPERTIES EXPORT_NAME core OUTPUT_NAME magcal_core)
@@ -66,6 +79,8 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/main.cpp
                  src/cli/fit_command.cpp
                  src/cli/apply_command.cpp
+                 src/cli/field_command.cpp
+                 src/cli/heading_command.cpp
                  src/cli/methods.cpp)
   target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
                                        nlohmann_json::nlohmann_json CLI11::CLI11)

@@ -37,6 +37,9 @@ int run_apply(const ApplyArgs& a) {
   io::ReaderOptions ro;
   try {
     ro = a.in.reader_options();
+    // The calibration lives in the frame it was fitted in: repeat fit's --axes unless given.
+    if (a.in.axes.empty() && rec.extra.contains("input") && rec.extra["input"].contains("axes"))
+      ro.axes = io::AxisRemap::parse(rec.extra["input"]["axes"].get<std::string>());
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());
     return kExitUsage;

@@ -19,5 +19,9 @@ enum ExitCode : int {
 void add_fit_command(CLI::App& app, int* exit_code);
 /// Registers `apply`.
 void add_apply_command(CLI::App& app, int* exit_code);
+/// Registers `field` (the WMM / IGRF main field at a place and date).
+void add_field_command(CLI::App& app, int* exit_code);
+/// Registers `heading`.
+void add_heading_command(CLI::App& app, int* exit_code);
 
 }  // namespace magcal::cli

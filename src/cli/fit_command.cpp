@@ -31,7 +31,8 @@ struct FitArgs {
 };
 
 io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
-                                  const io::ReaderInfo& info, const std::string& display) {
+                                  const io::ReaderInfo& info, const std::string& display,
+                                  const io::AxisRemap& axes) {
   io::CalibrationRecord rec;
   rec.calibration = run.calibration;
   rec.method = run.method;
@@ -48,6 +49,8 @@ io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::V
   rec.extra["input"] = {
       {"file", display},
       {"columns", {info.mag_column_names[0], info.mag_column_names[1], info.mag_column_names[2]}}};
+  // The frame the calibration lives in: `apply` and `heading` repeat this remap.
+  if (!axes.is_identity()) rec.extra["input"]["axes"] = axes.to_string();
   return rec;
 }
 
@@ -160,7 +163,7 @@ int run_fit(FitArgs a) {
                  "magcal fit: warning: stopped at the iteration limit ({}) before the stopping "
                  "rule was met; raise --max-iterations\n",
                  run.iterations);
-    const io::CalibrationRecord rec = make_record(run, span, info, display);
+    const io::CalibrationRecord rec = make_record(run, span, info, display, ro.axes);
     if (!a.output.empty()) {
       try {
         io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");

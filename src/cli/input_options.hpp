@@ -43,8 +43,8 @@ inline void add_input_options(CLI::App* cmd, InputArgs* a) {
                   "mag_x,mag_y,mag_z or 3,4,5");
   cmd->add_option("--axes", a->axes,
                   "Remap sensor axes: the i-th item names the input axis (with sign) that\n"
-                  "becomes axis i, e.g. x,-y,-z. A calibration is in the remapped frame: give\n"
-                  "'apply' the same remap as 'fit'.");
+                  "becomes axis i, e.g. x,-y,-z. A calibration is in the remapped frame; it\n"
+                  "records the remap, and 'apply' and 'heading' repeat it.");
   cmd->add_flag("--skip-bad-rows", a->skip_bad_rows,
                 "Skip and count unreadable rows instead of stopping at the first");
 }

@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
       "  magcal fit data.csv                  fit the default model (ml, model chosen by BIC)\n"
       "  magcal fit data.csv --compare        every method side by side\n"
       "  magcal fit data.csv -o cal.json      save the calibration (written atomically)\n"
-      "  magcal apply -c cal.json data.csv    calibrated samples as CSV\n\n"
+      "  magcal apply -c cal.json data.csv    calibrated samples as CSV\n"
+      "  magcal heading -c cal.json data.csv  tilt-compensated compass heading as CSV\n\n"
       "Model: m_cal = W (m_raw - b), b subtracted, W symmetric positive definite, det(W) = 1\n"
       "unless --field-strength rescales it. Run 'magcal SUBCOMMAND --help' for details.",
       "magcal"};
@@ -24,6 +25,8 @@ int main(int argc, char** argv) {
   int exit_code = magcal::cli::kExitOk;
   magcal::cli::add_fit_command(app, &exit_code);
   magcal::cli::add_apply_command(app, &exit_code);
+  magcal::cli::add_field_command(app, &exit_code);
+  magcal::cli::add_heading_command(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

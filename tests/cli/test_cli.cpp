@@ -228,3 +228,139 @@ TEST_F(Cli, MalformedColumnsIsAUsageError) {
 }
 
 }  // namespace
+
+namespace {
+
+// Rows mx,my,mz,ax,ay,az of a still device at known yaw/pitch/roll in a field of 50 (dip 60),
+// with a hard-iron offset (10, -5, 3) that the calibration below removes.
+std::string heading_rows(bool with_accel) {
+  const double d = M_PI / 180.0;
+  const double poses[][3] = {{0, 0, 0}, {90, 10, -20}, {200, -30, 40}, {315, 85, 0}};
+  std::string text = with_accel ? "mx,my,mz,ax,ay,az\n" : "mx,my,mz\n";
+  for (const auto& p : poses) {
+    const double psi = p[0] * d, th = p[1] * d, ph = p[2] * d;
+    // R = Rz(psi) Ry(theta) Rx(phi); body = R^T world.
+    const double cps = std::cos(psi), sps = std::sin(psi), ct = std::cos(th), st = std::sin(th),
+                 cp = std::cos(ph), sp = std::sin(ph);
+    const double r[3][3] = {{cps * ct, cps * st * sp - sps * cp, cps * st * cp + sps * sp},
+                            {sps * ct, sps * st * sp + cps * cp, sps * st * cp - cps * sp},
+                            {-st, ct * sp, ct * cp}};
+    const double mw[3] = {50 * std::cos(60 * d), 0, 50 * std::sin(60 * d)}, fw[3] = {0, 0, -9.8};
+    double mb[3], fb[3];
+    for (int i = 0; i < 3; ++i) {
+      mb[i] = r[0][i] * mw[0] + r[1][i] * mw[1] + r[2][i] * mw[2];
+      fb[i] = r[0][i] * fw[0] + r[1][i] * fw[1] + r[2][i] * fw[2];
+    }
+    char line[256];
+    std::snprintf(line, sizeof line, "%.9f,%.9f,%.9f", mb[0] + 10, mb[1] - 5, mb[2] + 3);
+    text += line;
+    if (with_accel) {
+      std::snprintf(line, sizeof line, ",%.9f,%.9f,%.9f", fb[0], fb[1], fb[2]);
+      text += line;
+    }
+    text += "\n";
+  }
+  return text;
+}
+
+const char* kOffsetCalibration =
+    R"({"format": "magcal-calibration", "version": 1, "model": "offset", "method": "minmax",
+        "hard_iron": [10, -5, 3], "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "field_strength": 50})";
+
+TEST_F(Cli, HeadingIsTiltCompensatedAndFlagsSteepPitch) {
+  const fs::path cal = write("cal.json", kOffsetCalibration);
+  const fs::path data = write("poses.csv", heading_rows(true));
+  const Result r = run("heading -c '" + cal.string() + "' --declination 5 '" + data.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line, "heading_deg,pitch_deg,roll_deg,dip_deg,true_heading_deg,reliable");
+  const double expected[][4] = {{0, 0, 0, 1}, {90, 10, -20, 1}, {200, -30, 40, 1}, {315, 85, 0, 0}};
+  for (const auto& e : expected) {
+    ASSERT_TRUE(std::getline(lines, line));
+    double heading, pitch, roll, dip, true_heading;
+    int reliable;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%d", &heading, &pitch, &roll, &dip,
+                          &true_heading, &reliable),
+              6)
+        << line;
+    EXPECT_NEAR(std::remainder(heading - e[0], 360.0), 0.0, 0.002) << line;
+    EXPECT_NEAR(pitch, e[1], 0.002);
+    EXPECT_NEAR(roll, e[2], 0.002);
+    EXPECT_NEAR(dip, 60.0, 0.002);
+    EXPECT_NEAR(std::remainder(true_heading - e[0] - 5.0, 360.0), 0.0, 0.002);
+    EXPECT_EQ(reliable, static_cast<int>(e[3]));
+  }
+  EXPECT_NE(r.err.find("1 of 4 rows"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, HeadingWithoutAccelerometerSaysSo) {
+  const fs::path cal = write("cal.json", kOffsetCalibration);
+  const fs::path data = write("mag.csv", heading_rows(false));
+  const Result r = run("heading -c '" + cal.string() + "' '" + data.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("level heading only"), std::string::npos) << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  std::getline(lines, line);
+  std::getline(lines, line);
+  EXPECT_EQ(line.substr(0, 10), "0.000,,,60");  // level device at heading 0: exact
+}
+
+}  // namespace
+
+namespace {
+
+// magcal field at the first point of WMM2025_FINAL_TEST_VALUES_HIGHPREC.txt (2025.0, 28 km,
+// 89 N, 121 W; tests/data/geomag/), the values printed there, to 0.01 nT and 0.01 deg.
+TEST_F(Cli, FieldMatchesAWmmTestPointInJson) {
+  const Result r = run("field --lat 89 --lon -121 --alt-km 28 --date 2025-01-01 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.at("model"), "wmm2025");
+  EXPECT_EQ(j.at("within_validity"), true);
+  EXPECT_DOUBLE_EQ(j.at("decimal_year").get<double>(), 2025.0);
+  const auto& f = j.at("field");
+  EXPECT_NEAR(f.at("x_nt").get<double>(), -255.388723, 0.01);
+  EXPECT_NEAR(f.at("y_nt").get<double>(), -1482.460628, 0.01);
+  EXPECT_NEAR(f.at("z_nt").get<double>(), 56194.288771, 0.01);
+  EXPECT_NEAR(f.at("h_nt").get<double>(), 1504.298146, 0.01);
+  EXPECT_NEAR(f.at("f_nt").get<double>(), 56214.419888, 0.01);
+  EXPECT_NEAR(f.at("declination_deg").get<double>(), -99.77, 0.01);
+  EXPECT_NEAR(f.at("inclination_deg").get<double>(), 88.47, 0.01);
+  EXPECT_TRUE(f.at("grid_variation_deg").is_number());  // 89 N: defined
+  const auto& d = j.at("rate_per_year");
+  EXPECT_NEAR(d.at("x_nt").get<double>(), 62.723738, 0.01);
+  EXPECT_NEAR(d.at("z_nt").get<double>(), 18.075146, 0.01);
+  EXPECT_NEAR(d.at("declination_deg").get<double>(), 2.491706, 0.001);
+  // Text output, near the equator: no grid variation line.
+  const Result t = run("field --lat 0 --lon 120 --date 2025-01-01");
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_NE(t.out.find("39677.8"), std::string::npos) << t.out;  // X, the report's table
+  EXPECT_EQ(t.out.find("GV"), std::string::npos) << t.out;
+  const Result igrf = run("field --lat 0 --lon 120 --date 2025-01-01 --model igrf14 --json");
+  ASSERT_EQ(igrf.code, 0) << igrf.err;
+  EXPECT_TRUE(nlohmann::json::parse(igrf.out).at("field").at("grid_variation_deg").is_null());
+}
+
+TEST_F(Cli, FieldRejectsBadLatitudeAndDatesAndWarnsOutsideValidity) {
+  const Result lat = run("field --lat 91 --lon 0 --date 2026-01-01");
+  EXPECT_EQ(lat.code, 2);
+  EXPECT_NE(lat.err.find("--lat"), std::string::npos) << lat.err;
+  const Result date = run("field --lat 10 --lon 0 --date 2026-02-30");
+  EXPECT_EQ(date.code, 2);
+  EXPECT_NE(date.err.find("YYYY-MM-DD"), std::string::npos) << date.err;
+  EXPECT_EQ(run("field --lat 10 --lon 0 --date 1/2/2026").code, 2);
+  EXPECT_EQ(run("field --lat 10 --lon 0 --date 2026-01-01 --model wmm2015").code, 2);
+  EXPECT_EQ(run("field --lat 10 --lon 0").code, 2);
+  const Result old = run("field --lat 10 --lon 0 --date 2031-06-01 --json");
+  EXPECT_EQ(old.code, 0) << old.err;
+  EXPECT_NE(old.err.find("warning"), std::string::npos) << old.err;
+  EXPECT_NE(old.err.find("2025.0 to 2030.0"), std::string::npos) << old.err;
+  EXPECT_EQ(nlohmann::json::parse(old.out).at("within_validity"), false);
+}
+
+}  // namespace

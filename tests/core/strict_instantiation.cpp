@@ -3,6 +3,8 @@
 #include "magcal/core/calibration.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/geomag.hpp"
+#include "magcal/core/heading.hpp"
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
@@ -18,4 +20,7 @@ template class ResidualAccumulator<float>;
 template class ResidualAccumulator<double>;
 template struct Normalization<float>;
 template struct Normalization<double>;
+template Heading tilt_compensated_heading<float>(const Vector3<float>&, const Vector3<float>&,
+                                                 TiltMethod);
+template Heading level_heading<float>(const Vector3<float>&);
 }  // namespace magcal::core

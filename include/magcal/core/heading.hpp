@@ -1,0 +1,119 @@
+// magcal/core/heading.hpp - compass heading from a calibrated magnetometer, with tilt compensation
+// from an accelerometer (seed eq. 1 and 2, corrected).
+//
+// Frames (docs/conventions.md): the body frame is NED, x forward, y right, z down. The
+// accelerometer reports specific force, so a level, still device reads f = (0, 0, -g). Heading is
+// the angle of the horizontal field clockwise from magnetic north, in [0, 360) degrees.
+//
+// Level (seed eq. 1, corrected): heading = atan2(-m_y, m_x). The seed prints arctan(H_y / H_x),
+// which loses the quadrant and has the opposite sign for this frame.
+//
+// Tilt compensation (the default): roll phi = atan2(-f_y, -f_z), pitch theta =
+// atan2(f_x, sqrt(f_y^2 + f_z^2)) (Z-Y-X Euler angles of the body in the local level frame), then
+// the field is de-rotated to the level frame by undoing roll first, then pitch:
+//     X_h = m_x cos(theta) + (m_y sin(phi) + m_z cos(phi)) sin(theta)
+//     Y_h = m_y cos(phi) - m_z sin(phi)
+//     Z_h = -m_x sin(theta) + (m_y sin(phi) + m_z cos(phi)) cos(theta)
+// heading = atan2(-Y_h, X_h); the measured dip (inclination) is atan2(Z_h, sqrt(X_h^2 + Y_h^2)).
+//
+// The seed's own eq. 2 (TiltMethod::kSeed) rotates by R_x(gamma) R_y(theta), with the seed's names
+// "Roll (theta)" for the rotation about y and "pitch (gamma)" about x, i.e. it undoes pitch first:
+//     X_h = m_x cos(theta) + m_z sin(theta)
+//     Y_h = m_y cos(gamma) + m_x sin(gamma) sin(theta) - m_z sin(gamma) cos(theta)
+// It agrees with the standard formula when only one of the two angles is non-zero and differs when
+// both are (the rotations do not commute): kept so that a user of the seed can reproduce it.
+//
+// Near +-90 degrees of pitch the horizontal plane is undefined: every result carries `reliable`,
+// false when |pitch| > kMaxReliablePitchDeg or the horizontal field is below 1e-6 of |m|.
+#pragma once
+
+#include <cmath>
+
+#include "magcal/core/types.hpp"
+
+namespace magcal::core {
+
+enum class TiltMethod { kStandard, kSeed };
+
+/// Beyond this |pitch| the heading is flagged unreliable: at 80 degrees a 1-degree error in pitch
+/// or a 1 % error in the field's vertical component moves the heading by several degrees.
+constexpr double kMaxReliablePitchDeg = 80.0;
+
+struct Attitude {
+  double roll_deg = 0;   ///< phi, rotation about body x, positive right side down
+  double pitch_deg = 0;  ///< theta, rotation about body y, positive nose up
+};
+
+struct Heading {
+  double heading_deg = 0;  ///< magnetic heading, clockwise from north, [0, 360)
+  double dip_deg = 0;      ///< measured inclination of the field below the horizontal
+  Attitude attitude;
+  bool reliable = true;
+};
+
+/// Wraps an angle to [0, 360) (and -0 to +0, so that a heading never prints as "-0.000").
+inline double wrap_360(double deg) {
+  double w = std::fmod(deg, 360.0);
+  if (w < 0) w += 360.0;
+  return w >= 360.0 ? 0.0 : w + 0.0;
+}
+
+/// Roll and pitch from specific force in the NED body frame (any units).
+template <typename Scalar>
+Attitude attitude_from_accel(const Vector3<Scalar>& f_body) {
+  constexpr double kRadToDeg = 57.29577951308232;
+  const double fx = static_cast<double>(f_body.x()), fy = static_cast<double>(f_body.y()),
+               fz = static_cast<double>(f_body.z());
+  Attitude a;
+  a.roll_deg = std::atan2(-fy, -fz) * kRadToDeg;
+  a.pitch_deg = std::atan2(fx, std::sqrt(fy * fy + fz * fz)) * kRadToDeg;
+  return a;
+}
+
+/// Seed eq. 1 corrected: the device is assumed level. `m_body` calibrated, NED body frame.
+template <typename Scalar>
+Heading level_heading(const Vector3<Scalar>& m_body) {
+  constexpr double kRadToDeg = 57.29577951308232;
+  const double mx = static_cast<double>(m_body.x()), my = static_cast<double>(m_body.y()),
+               mz = static_cast<double>(m_body.z());
+  Heading h;
+  const double horizontal = std::sqrt(mx * mx + my * my);
+  h.heading_deg = wrap_360(std::atan2(-my, mx) * kRadToDeg);
+  h.dip_deg = std::atan2(mz, horizontal) * kRadToDeg;
+  h.reliable = horizontal > 1e-6 * std::sqrt(mx * mx + my * my + mz * mz);
+  return h;
+}
+
+/// Tilt-compensated heading from a calibrated field and specific force, both in the NED body frame.
+template <typename Scalar>
+Heading tilt_compensated_heading(const Vector3<Scalar>& m_body, const Vector3<Scalar>& f_body,
+                                 TiltMethod method = TiltMethod::kStandard) {
+  constexpr double kRadToDeg = 57.29577951308232, kDegToRad = 1.0 / kRadToDeg;
+  Heading h;
+  h.attitude = attitude_from_accel(f_body);
+  const double phi = h.attitude.roll_deg * kDegToRad, theta = h.attitude.pitch_deg * kDegToRad;
+  const double mx = static_cast<double>(m_body.x()), my = static_cast<double>(m_body.y()),
+               mz = static_cast<double>(m_body.z());
+  const double sp = std::sin(phi), cp = std::cos(phi), st = std::sin(theta), ct = std::cos(theta);
+  double xh, yh, zh;
+  if (method == TiltMethod::kStandard) {
+    const double lateral = my * sp + mz * cp;
+    xh = mx * ct + lateral * st;
+    yh = my * cp - mz * sp;
+    zh = -mx * st + lateral * ct;
+  } else {
+    // R_x(gamma) R_y(theta) m with gamma = roll, theta = pitch (the seed's names swapped).
+    xh = mx * ct + mz * st;
+    const double z1 = -mx * st + mz * ct;
+    yh = my * cp - z1 * sp;
+    zh = my * sp + z1 * cp;
+  }
+  const double horizontal = std::sqrt(xh * xh + yh * yh);
+  h.heading_deg = wrap_360(std::atan2(-yh, xh) * kRadToDeg);
+  h.dip_deg = std::atan2(zh, horizontal) * kRadToDeg;
+  h.reliable = std::fabs(h.attitude.pitch_deg) <= kMaxReliablePitchDeg &&
+               horizontal > 1e-6 * std::sqrt(mx * mx + my * my + mz * mz);
+  return h;
+}
+
+}  // namespace magcal::core

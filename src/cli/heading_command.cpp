@@ -1,0 +1,169 @@
+// magcal heading: compass heading for every sample (seed eq. 1 and 2, corrected).
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+
+#include "commands.hpp"
+#include "magcal/core/heading.hpp"
+#include "magcal/io/atomic_file.hpp"
+#include "magcal/io/calibration_json.hpp"
+#include "magcal/io/input_error.hpp"
+#include "magcal/io/sample_reader.hpp"
+
+namespace magcal::cli {
+namespace {
+
+struct HeadingArgs {
+  std::string calibration;
+  std::string file = "-";
+  std::string columns, accel_columns;
+  bool skip_bad_rows = false;
+  std::string frame = "ned";
+  std::string mag_axes, accel_axes;
+  std::string tilt = "standard";
+  std::optional<double> declination_deg;
+  std::string output;
+};
+
+// The remap from the sensor's (calibrated) axes to the NED body frame: an explicit --*-axes, or
+// the --frame preset (enu: x right, y forward, z up -> NED x = y, y = x, z = -z).
+io::AxisRemap body_remap(const std::string& explicit_axes, const std::string& frame) {
+  if (!explicit_axes.empty()) return io::AxisRemap::parse(explicit_axes);
+  return frame == "enu" ? io::AxisRemap::parse("y,x,-z") : io::AxisRemap{};
+}
+
+int run_heading(const HeadingArgs& a) {
+  io::CalibrationRecord rec;
+  try {
+    rec = io::load_calibration(a.calibration);
+  } catch (const std::runtime_error& e) {
+    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    return kExitInput;
+  }
+  io::ReaderOptions ro;
+  io::AxisRemap mag_to_body, accel_to_body;
+  try {
+    if (a.file == "-" && ::isatty(STDIN_FILENO))
+      throw std::invalid_argument("no input: give a FILE, or pipe samples into standard input");
+    ro.columns = a.columns;
+    ro.accel_columns = a.accel_columns;
+    ro.skip_bad_rows = a.skip_bad_rows;
+    // The calibration applies in the frame it was fitted in: repeat fit's --axes, if any.
+    if (rec.extra.contains("input") && rec.extra["input"].contains("axes"))
+      ro.axes = io::AxisRemap::parse(rec.extra["input"]["axes"].get<std::string>());
+    mag_to_body = body_remap(a.mag_axes, a.frame);
+    accel_to_body = body_remap(a.accel_axes, a.frame);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    return kExitUsage;
+  }
+  const core::TiltMethod method =
+      a.tilt == "seed" ? core::TiltMethod::kSeed : core::TiltMethod::kStandard;
+
+  std::optional<io::AtomicFileWriter> file;
+  std::FILE* out = stdout;
+  std::size_t rows = 0, unreliable = 0;
+  try {
+    if (!a.output.empty()) {
+      file.emplace(a.output);
+      out = file->stream();
+    }
+    io::SampleReader reader(a.file, ro);
+    io::Row row;
+    bool first = true, accel = false;
+    while (reader.next(row)) {
+      if (first) {
+        accel = reader.info().has_accel;
+        if (!accel)
+          fmt::print(stderr,
+                     "magcal heading: no accelerometer columns in {}: level heading only (seed "
+                     "eq. 1), tilt is not compensated; pitch_deg and roll_deg are left empty\n",
+                     reader.name());
+        fmt::print(out, "heading_deg,pitch_deg,roll_deg,dip_deg{},reliable\n",
+                   a.declination_deg ? ",true_heading_deg" : "");
+        first = false;
+      }
+      const Eigen::Vector3d m_body = mag_to_body.apply(rec.calibration.apply(row.mag));
+      const core::Heading h = accel ? core::tilt_compensated_heading<double>(
+                                          m_body, accel_to_body.apply(row.accel), method)
+                                    : core::level_heading<double>(m_body);
+      if (accel)
+        fmt::print(out, "{:.3f},{:.3f},{:.3f},{:.3f}", h.heading_deg, h.attitude.pitch_deg,
+                   h.attitude.roll_deg, h.dip_deg);
+      else
+        fmt::print(out, "{:.3f},,,{:.3f}", h.heading_deg, h.dip_deg);
+      if (a.declination_deg)
+        fmt::print(out, ",{:.3f}", core::wrap_360(h.heading_deg + *a.declination_deg));
+      fmt::print(out, ",{}\n", h.reliable ? 1 : 0);
+      ++rows;
+      if (!h.reliable) ++unreliable;
+    }
+    if (std::fflush(out) != 0) throw std::system_error(errno, std::generic_category(), "write");
+    if (file) file->commit();
+  } catch (const io::InputError& e) {
+    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    return kExitInput;
+  } catch (const std::system_error& e) {
+    if (e.code().value() == EPIPE) return kExitOk;
+    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    return kExitOutput;
+  } catch (const std::runtime_error& e) {
+    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    return kExitOutput;
+  }
+  if (unreliable > 0)
+    fmt::print(stderr,
+               "magcal heading: warning: {} of {} rows have |pitch| > {:.0f} degrees or almost "
+               "no horizontal field; their heading is unreliable (column reliable = 0)\n",
+               unreliable, rows, core::kMaxReliablePitchDeg);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_heading_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<HeadingArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "heading",
+      "Compass heading for every sample: applies the calibration (in the frame it was fitted\n"
+      "in), remaps to the NED body frame (x forward, y right, z down), and compensates tilt with\n"
+      "roll and pitch from the accelerometer (specific force: level and still reads 0,0,-g).\n"
+      "Writes CSV heading_deg (magnetic, clockwise from north, [0, 360)), pitch_deg, roll_deg,\n"
+      "dip_deg, true_heading_deg (with --declination) and reliable (0 when |pitch| > 80 deg).\n"
+      "Conventions: docs/conventions.md.");
+  cmd->add_option("-c,--calibration", args->calibration, "Calibration JSON from 'magcal fit -o'")
+      ->required();
+  cmd->add_option("file", args->file, "Input file, or - for standard input")->capture_default_str();
+  cmd->add_option("--columns", args->columns, "Magnetometer columns (names or 1-based indices)");
+  cmd->add_option("--accel-columns", args->accel_columns,
+                  "Accelerometer columns (names or 1-based indices); default: by header name");
+  cmd->add_flag("--skip-bad-rows", args->skip_bad_rows, "Skip and count unreadable rows");
+  cmd->add_option("--frame", args->frame,
+                  "Sensor axes convention: ned (x forward, y right, z down) or enu (x right,\n"
+                  "y forward, z up; the accelerometer then reads +g on z when level)")
+      ->check(CLI::IsMember({"ned", "enu"}))
+      ->capture_default_str();
+  cmd->add_option("--mag-axes", args->mag_axes,
+                  "Remap the calibrated magnetometer to the body frame, e.g. x,-y,-z (item i\n"
+                  "names the sensor axis, with sign, that becomes body axis i); overrides --frame");
+  cmd->add_option("--accel-axes", args->accel_axes,
+                  "Remap the accelerometer to the body frame; overrides --frame");
+  cmd->add_option("--tilt", args->tilt,
+                  "standard (roll then pitch undone, the default) or seed (the seed document's\n"
+                  "eq. 2 rotation, which undoes pitch first)")
+      ->check(CLI::IsMember({"standard", "seed"}))
+      ->capture_default_str();
+  cmd->add_option("--declination", args->declination_deg,
+                  "Magnetic declination in degrees (east positive): adds true_heading_deg");
+  cmd->add_option("-o,--output", args->output, "Write the CSV here (atomically)");
+  cmd->callback([args, exit_code]() { *exit_code = run_heading(*args); });
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,103 @@
+#include "magcal/core/heading.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+namespace {
+
+using magcal::core::Heading;
+using magcal::core::TiltMethod;
+constexpr double kDeg = M_PI / 180.0;
+
+// Body-frame field and specific force of a still device with yaw psi, pitch theta, roll phi
+// (Z-Y-X Euler, NED) in a field of strength 50 and inclination dip.
+struct Pose {
+  Eigen::Vector3d m, f;
+};
+Pose pose(double psi_deg, double theta_deg, double phi_deg, double dip_deg) {
+  const Eigen::Matrix3d r_world_body =
+      (Eigen::AngleAxisd(psi_deg * kDeg, Eigen::Vector3d::UnitZ()) *
+       Eigen::AngleAxisd(theta_deg * kDeg, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(phi_deg * kDeg, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
+  const Eigen::Vector3d field_ned =
+      50.0 * Eigen::Vector3d(std::cos(dip_deg * kDeg), 0.0, std::sin(dip_deg * kDeg));
+  const Eigen::Vector3d specific_force_ned(0.0, 0.0, -9.80665);  // still: minus gravity
+  return {r_world_body.transpose() * field_ned, r_world_body.transpose() * specific_force_ned};
+}
+
+double angle_diff(double a, double b) {
+  return std::remainder(a - b, 360.0);
+}
+
+TEST(Heading, TiltCompensationRecoversYawPitchRollAndDip) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> yaw(0, 360), pitch(-75, 75), roll(-175, 175);
+  for (int i = 0; i < 500; ++i) {
+    const double psi = yaw(rng), theta = pitch(rng), phi = roll(rng);
+    const Pose p = pose(psi, theta, phi, 62.0);
+    const Heading h = magcal::core::tilt_compensated_heading<double>(p.m, p.f);
+    EXPECT_NEAR(angle_diff(h.heading_deg, psi), 0.0, 1e-9) << psi << " " << theta << " " << phi;
+    EXPECT_NEAR(h.attitude.pitch_deg, theta, 1e-9);
+    EXPECT_NEAR(angle_diff(h.attitude.roll_deg, phi), 0.0, 1e-9);
+    EXPECT_NEAR(h.dip_deg, 62.0, 1e-9);
+    EXPECT_TRUE(h.reliable);
+    EXPECT_GE(h.heading_deg, 0.0);
+    EXPECT_LT(h.heading_deg, 360.0);
+  }
+}
+
+TEST(Heading, LevelFormulaIsQuadrantCorrect) {
+  for (double psi : {0.0, 30.0, 90.0, 120.0, 180.0, 210.0, 270.0, 300.0, 359.5}) {
+    const Pose p = pose(psi, 0, 0, 60.0);
+    EXPECT_NEAR(angle_diff(magcal::core::level_heading<double>(p.m).heading_deg, psi), 0.0, 1e-9);
+  }
+}
+
+TEST(Heading, LevelFormulaIsWrongWhenTilted) {
+  // Why tilt compensation exists: 20 degrees of roll at a dip of 60 degrees moves the level
+  // formula's heading by about 30 degrees at heading 0 (atan(tan(60) sin(20)) = 30.6).
+  const Pose p = pose(0.0, 0.0, 20.0, 60.0);
+  EXPECT_NEAR(std::fabs(angle_diff(magcal::core::level_heading<double>(p.m).heading_deg, 0.0)),
+              std::atan(std::tan(60.0 * kDeg) * std::sin(20.0 * kDeg)) / kDeg, 1e-9);
+}
+
+TEST(Heading, SeedRotationMatchesForOneAngleAndDiffersForTwo) {
+  for (const auto& [theta, phi] : {std::pair{30.0, 0.0}, std::pair{0.0, -35.0}}) {
+    const Pose p = pose(140.0, theta, phi, 55.0);
+    const Heading seed =
+        magcal::core::tilt_compensated_heading<double>(p.m, p.f, TiltMethod::kSeed);
+    EXPECT_NEAR(angle_diff(seed.heading_deg, 140.0), 0.0, 1e-9) << theta << " " << phi;
+  }
+  // Both angles non-zero: the seed undoes pitch before roll, which is not the inverse of a
+  // Z-Y-X attitude, and is off by degrees.
+  const Pose p = pose(140.0, 40.0, 40.0, 55.0);
+  const Heading seed = magcal::core::tilt_compensated_heading<double>(p.m, p.f, TiltMethod::kSeed);
+  const Heading standard = magcal::core::tilt_compensated_heading<double>(p.m, p.f);
+  EXPECT_NEAR(angle_diff(standard.heading_deg, 140.0), 0.0, 1e-9);
+  EXPECT_GT(std::fabs(angle_diff(seed.heading_deg, 140.0)), 1.0);
+}
+
+TEST(Heading, FlagsNearVerticalPitch) {
+  const Pose ok = pose(10.0, 79.0, 5.0, 60.0), steep = pose(10.0, 85.0, 5.0, 60.0);
+  EXPECT_TRUE(magcal::core::tilt_compensated_heading<double>(ok.m, ok.f).reliable);
+  EXPECT_FALSE(magcal::core::tilt_compensated_heading<double>(steep.m, steep.f).reliable);
+}
+
+TEST(Heading, FloatAgreesWithDouble) {
+  const Pose p = pose(250.0, -20.0, 33.0, 65.0);
+  const Heading h =
+      magcal::core::tilt_compensated_heading<float>(p.m.cast<float>(), p.f.cast<float>());
+  EXPECT_NEAR(angle_diff(h.heading_deg, 250.0), 0.0, 1e-3);
+}
+
+TEST(Heading, Wrap360) {
+  EXPECT_DOUBLE_EQ(magcal::core::wrap_360(-30.0), 330.0);
+  EXPECT_DOUBLE_EQ(magcal::core::wrap_360(720.0), 0.0);
+  EXPECT_DOUBLE_EQ(magcal::core::wrap_360(359.0), 359.0);
+  EXPECT_FALSE(std::signbit(magcal::core::wrap_360(-0.0)));
+}
+
+}  // namespace
