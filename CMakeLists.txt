@@ -81,7 +81,8 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/apply_command.cpp
                  src/cli/field_command.cpp
                  src/cli/heading_command.cpp
-                 src/cli/methods.cpp)
+                 src/cli/methods.cpp
+                 src/cli/geomag_options.cpp)
   target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
                                        nlohmann_json::nlohmann_json CLI11::CLI11)
   target_compile_options(magcal PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

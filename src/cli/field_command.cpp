@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "commands.hpp"
+#include "geomag_options.hpp"
 #include "magcal/core/geomag.hpp"
 
 namespace magcal::cli {
@@ -26,41 +27,6 @@ struct FieldArgs {
   std::string model = "wmm2025";
   bool json = false;
 };
-
-const std::map<std::string, core::GeomagModel>& models() {
-  static const std::map<std::string, core::GeomagModel> m = {
-      {"wmm2025", core::GeomagModel::kWmm2025},
-      {"wmm2020", core::GeomagModel::kWmm2020},
-      {"igrf14", core::GeomagModel::kIgrf14}};
-  return m;
-}
-
-bool parse_int(const std::string& s, std::size_t from, std::size_t count, int* out) {
-  const char* b = s.data() + from;
-  const char* e = b + count;
-  for (const char* p = b; p != e; ++p) {
-    if (*p < '0' || *p > '9') return false;
-  }
-  return std::from_chars(b, e, *out).ec == std::errc();
-}
-
-// YYYY-MM-DD (a real calendar date), or a decimal year such as 2027.5 as the WMM tables use.
-// NaN when the text is neither.
-double parse_date(const std::string& s) {
-  int y = 0, m = 0, d = 0;
-  if (s.size() == 10 && s[4] == '-' && s[7] == '-' && parse_int(s, 0, 4, &y) &&
-      parse_int(s, 5, 2, &m) && parse_int(s, 8, 2, &d)) {
-    return core::decimal_year(y, m, d);  // NaN for 2025-02-30
-  }
-  double year = 0.0;
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(s.data(), end, year);
-  if (r.ec == std::errc() && r.ptr == end && s.find('.') != std::string::npos && year >= 1.0 &&
-      year < 10000.0) {
-    return year;
-  }
-  return std::nan("");
-}
 
 nlohmann::json elements_json(const core::FieldElements& e) {
   nlohmann::json j;
@@ -78,7 +44,7 @@ nlohmann::json elements_json(const core::FieldElements& e) {
 }
 
 int run_field(const FieldArgs& a) {
-  const core::GeomagModel model = models().at(a.model);
+  const core::GeomagModel model = geomag_models().at(a.model);
   const double year = parse_date(a.date);
   if (std::isnan(year)) {
     fmt::print(stderr,

@@ -3,11 +3,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "commands.hpp"
+#include "geomag_options.hpp"
 #include "input_options.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/io/atomic_file.hpp"
@@ -24,6 +27,7 @@ struct FitArgs {
   std::string method = "ml";
   FitSettings settings;
   double field_strength = 0;
+  std::string location, date, geomag_model = "wmm2025", units = "uT";
   std::string output;
   bool json = false;
   bool compare = false;
@@ -107,6 +111,27 @@ int run_fit(FitArgs a) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitUsage;
   }
+  std::optional<double> model_field;  // the geomagnetic model's F, in --units
+  if (!a.location.empty() || !a.date.empty()) {
+    static const std::map<std::string, double> per_nt = {
+        {"nT", 1.0}, {"uT", 1e-3}, {"mT", 1e-6}, {"T", 1e-9}, {"gauss", 1e-5}, {"mG", 1e-2}};
+    try {
+      if (a.location.empty() || a.date.empty())
+        throw std::invalid_argument("--location and --date go together");
+      if (a.field_strength != 0)
+        throw std::invalid_argument("give either --field-strength or --location with --date");
+      const core::FieldResult f =
+          local_field("fit", parse_location(a.location), a.date, a.geomag_model);
+      model_field = f.value.f_nt * per_nt.at(a.units);
+      a.field_strength = *model_field;
+      if (!a.quiet)
+        fmt::print(stderr, "magcal fit: field strength {:.6g} {} from {} at {} on {}\n",
+                   *model_field, a.units, a.geomag_model, a.location, a.date);
+    } catch (const std::invalid_argument& e) {
+      fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+      return kExitUsage;
+    }
+  }
   if (a.field_strength != 0) {
     if (!(a.field_strength > 0) || !std::isfinite(a.field_strength)) {
       fmt::print(stderr, "magcal fit: error: --field-strength must be a positive number, got {}\n",
@@ -163,6 +188,22 @@ int run_fit(FitArgs a) {
                  "magcal fit: warning: stopped at the iteration limit ({}) before the stopping "
                  "rule was met; raise --max-iterations\n",
                  run.iterations);
+    if (model_field) {
+      // The fit's own scale (det W = 1) is the field in the input's units: when the input is
+      // already in --units it should agree with the model.
+      const double ratio = run.fitted_field_strength / *model_field;
+      if (std::fabs(ratio - 1.0) > 0.1 && ratio > 0.5 && ratio < 2.0)
+        fmt::print(stderr,
+                   "magcal fit: warning: the data's field strength {:.4g} differs from the "
+                   "model's {:.4g} {} by {:.0f} %: a magnetically disturbed site, the wrong "
+                   "--units, or a sensor scale error\n",
+                   run.fitted_field_strength, *model_field, a.units, 100.0 * (ratio - 1.0));
+      else if (!(ratio > 0.5 && ratio < 2.0) && !a.quiet)
+        fmt::print(stderr,
+                   "magcal fit: note: the input is not in {} (field {:.4g} against {:.4g}); W is "
+                   "scaled so that the output is\n",
+                   a.units, run.fitted_field_strength, *model_field);
+    }
     const io::CalibrationRecord rec = make_record(run, span, info, display, ro.axes);
     if (!a.output.empty()) {
       try {
@@ -225,6 +266,16 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("-o,--output", args->output,
                   "Write the calibration JSON here (atomically: a failed run leaves an existing\n"
                   "file untouched)");
+  cmd->add_option("--location", args->location,
+                  "LAT,LON[,ALT_KM]: with --date, take the field strength from the geomagnetic\n"
+                  "model (in --units) and warn when the data disagree with it");
+  cmd->add_option("--date", args->date, "YYYY-MM-DD (or a decimal year) for --location");
+  cmd->add_option("--geomag-model", args->geomag_model, "Geomagnetic model for --location")
+      ->check(CLI::IsMember({"wmm2025", "wmm2020", "igrf14"}))
+      ->capture_default_str();
+  cmd->add_option("--units", args->units, "Units of the model's field strength")
+      ->check(CLI::IsMember({"nT", "uT", "mT", "T", "gauss", "mG"}))
+      ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the calibration as JSON instead of text");
   cmd->add_flag("--compare", args->compare, "Run every method and print a comparison table");
   cmd->add_flag("-q,--quiet", args->quiet, "No notices on standard error");

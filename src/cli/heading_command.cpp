@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "commands.hpp"
+#include "geomag_options.hpp"
 #include "magcal/core/heading.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -29,6 +30,7 @@ struct HeadingArgs {
   std::string mag_axes, accel_axes;
   std::string tilt = "standard";
   std::optional<double> declination_deg;
+  std::string location, date, model = "wmm2025";
   std::string output;
 };
 
@@ -39,7 +41,25 @@ io::AxisRemap body_remap(const std::string& explicit_axes, const std::string& fr
   return frame == "enu" ? io::AxisRemap::parse("y,x,-z") : io::AxisRemap{};
 }
 
-int run_heading(const HeadingArgs& a) {
+int run_heading(HeadingArgs a) {
+  if (!a.location.empty() || !a.date.empty()) {
+    try {
+      if (a.location.empty() || a.date.empty())
+        throw std::invalid_argument(
+            "--location and --date go together (the declination "
+            "depends on both)");
+      if (a.declination_deg)
+        throw std::invalid_argument("give either --declination or --location with --date");
+      const core::FieldResult f =
+          local_field("heading", parse_location(a.location), a.date, a.model);
+      a.declination_deg = f.value.declination_deg;
+      fmt::print(stderr, "magcal heading: declination {:.2f} deg from {} at {} on {}\n",
+                 *a.declination_deg, a.model, a.location, a.date);
+    } catch (const std::invalid_argument& e) {
+      fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+      return kExitUsage;
+    }
+  }
   io::CalibrationRecord rec;
   try {
     rec = io::load_calibration(a.calibration);
@@ -162,6 +182,12 @@ void add_heading_command(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--declination", args->declination_deg,
                   "Magnetic declination in degrees (east positive): adds true_heading_deg");
+  cmd->add_option("--location", args->location,
+                  "LAT,LON[,ALT_KM]: with --date, the declination from the geomagnetic model");
+  cmd->add_option("--date", args->date, "YYYY-MM-DD (or a decimal year) for --location");
+  cmd->add_option("--model", args->model, "Geomagnetic model for --location")
+      ->check(CLI::IsMember({"wmm2025", "wmm2020", "igrf14"}))
+      ->capture_default_str();
   cmd->add_option("-o,--output", args->output, "Write the CSV here (atomically)");
   cmd->callback([args, exit_code]() { *exit_code = run_heading(*args); });
 }

@@ -132,6 +132,7 @@ MethodRun run_method(const std::string& method, std::span<const Eigen::Vector3d>
         "unknown method '{}': expected one of minmax, sphere-newton, ellipsoid-rls, ellipsoid, ml",
         method));
   }
+  run.fitted_field_strength = run.calibration.field_strength;
   if (core::usable(run.status) && s.field_strength && !(s.fix_radius && method == "sphere-newton"))
     run.calibration = run.calibration.rescaled_to(*s.field_strength);
   return run;

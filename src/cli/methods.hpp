@@ -30,7 +30,8 @@ struct MethodRun {
   core::Calibration<double> calibration;
   core::FitStatus status = core::FitStatus::kTooFewSamples;
   int iterations = 0;
-  std::string note;                                 ///< e.g. why `auto` chose its model
+  double fitted_field_strength = 0;  ///< F before any --field-strength rescaling (det W = 1)
+  std::string note;                  ///< e.g. why `auto` chose its model
   nlohmann::json extra = nlohmann::json::object();  ///< extra JSON keys (model selection)
 };
 

@@ -364,3 +364,47 @@ TEST_F(Cli, FieldRejectsBadLatitudeAndDatesAndWarnsOutsideValidity) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, LocationAndDateGiveFieldStrengthAndDeclination) {
+  const Result field = run("field --lat 40 --lon -105 --alt-km 1.6 --date 2026-12-13 --json");
+  ASSERT_EQ(field.code, 0) << field.err;
+  const auto f = nlohmann::json::parse(field.out).at("field");
+  const double f_ut = f.at("f_nt").get<double>() / 1000.0;
+  const double declination = f.at("declination_deg");
+
+  const fs::path cal = dir_ / "cal.json";
+  const Result fit =
+      run("fit -o '" + cal.string() + "' --location 40,-105,1.6 --date 2026-12-13 '" + kQmc + "'");
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  EXPECT_NEAR(nlohmann::json::parse(slurp(cal)).at("field_strength").get<double>(), f_ut, 1e-9);
+  EXPECT_NE(fit.err.find("the input is not in uT"), std::string::npos) << fit.err;  // raw counts
+
+  const fs::path offset_cal = write("offset.json", kOffsetCalibration);
+  const fs::path data = write("poses.csv", heading_rows(true));
+  const Result h = run("heading -c '" + offset_cal.string() +
+                       "' --location 40,-105,1.6 --date 2026-12-13 '" + data.string() + "'");
+  ASSERT_EQ(h.code, 0) << h.err;
+  std::istringstream lines(h.out);
+  std::string line;
+  std::getline(lines, line);
+  std::getline(lines, line);  // the first pose: level, heading 0
+  double heading, pitch, roll, dip, true_heading;
+  ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &heading, &pitch, &roll, &dip,
+                        &true_heading),
+            5)
+      << line;
+  EXPECT_NEAR(std::remainder(true_heading - heading - declination, 360.0), 0.0, 0.002);
+
+  EXPECT_EQ(
+      run("heading -c '" + offset_cal.string() + "' --location 40,-105 '" + data.string() + "'")
+          .code,
+      2);
+  EXPECT_EQ(run("fit --location 40,-105 --date 2026-12-13 --field-strength 50 '" + kQmc + "'").code,
+            2);
+  EXPECT_EQ(run("fit --location 95,0 --date 2026-12-13 '" + kQmc + "'").code, 2);
+  EXPECT_EQ(run("fit --location north --date 2026-12-13 '" + kQmc + "'").code, 2);
+}
+
+}  // namespace
