@@ -1,6 +1,7 @@
 // magcal fit: read samples, fit a calibration, report it, optionally save it.
 #include <fmt/format.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -28,6 +29,8 @@ struct FitArgs {
   FitSettings settings;
   double field_strength = 0;
   std::string location, date, geomag_model = "wmm2025", units = "uT";
+  std::string sensor = "mag";
+  std::string accel_columns;
   std::string output;
   bool json = false;
   bool compare = false;
@@ -35,8 +38,9 @@ struct FitArgs {
 };
 
 io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
-                                  const io::ReaderInfo& info, const std::string& display,
-                                  const io::AxisRemap& axes) {
+                                  const std::array<std::string, 3>& columns,
+                                  const std::string& display, const io::AxisRemap& axes,
+                                  const std::string& sensor) {
   io::CalibrationRecord rec;
   rec.calibration = run.calibration;
   rec.method = run.method;
@@ -50,9 +54,8 @@ io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::V
   rec.quality.iterations = run.iterations;
   rec.quality.status = core::to_string(run.status);
   rec.extra = run.extra;
-  rec.extra["input"] = {
-      {"file", display},
-      {"columns", {info.mag_column_names[0], info.mag_column_names[1], info.mag_column_names[2]}}};
+  rec.extra["input"] = {{"file", display}, {"columns", {columns[0], columns[1], columns[2]}}};
+  rec.extra["sensor"] = sensor == "accel" ? "accelerometer" : "magnetometer";
   // The frame the calibration lives in: `apply` and `heading` repeat this remap.
   if (!axes.is_identity()) rec.extra["input"]["axes"] = axes.to_string();
   return rec;
@@ -72,9 +75,12 @@ void print_text(const io::CalibrationRecord& rec, const MethodRun& run) {
   fmt::print("method          {}\n", rec.method);
   fmt::print("model           {}\n", core::to_string(c.model));
   if (!run.note.empty()) fmt::print("                ({})\n", run.note);
-  fmt::print("hard iron b     [{:.6g}, {:.6g}, {:.6g}]   (input units, subtracted)\n",
-             c.hard_iron.x(), c.hard_iron.y(), c.hard_iron.z());
-  fmt::print("soft iron W     {}", matrix_rows(c.soft_iron, "                "));
+  const bool accel = rec.extra.value("sensor", "") == "accelerometer";
+  fmt::print("{}[{:.6g}, {:.6g}, {:.6g}]   (input units, subtracted)\n",
+             accel ? "bias b          " : "hard iron b     ", c.hard_iron.x(), c.hard_iron.y(),
+             c.hard_iron.z());
+  fmt::print("{}{}", accel ? "scale W         " : "soft iron W     ",
+             matrix_rows(c.soft_iron, "                "));
   fmt::print("field strength  {:.6g}   (|m_cal| = W (m_raw - b))\n", c.field_strength);
   fmt::print("residual        rms {:.4g} ({:.3f} % of F), std {:.4g} ({:.3f} %), max {:.4g}\n",
              q.rms_residual, q.rms_residual_percent, q.residual_std, q.residual_std_percent,
@@ -101,6 +107,37 @@ void print_compare(std::span<const Eigen::Vector3d> samples, const FitArgs& a) {
                run.calibration.field_strength, res.rms_percent, res.std_percent, run.iterations,
                core::to_string(run.status));
   }
+}
+
+// --sensor accel: the accelerometer triad, found by header name or --accel-columns; in a file
+// that has only the accelerometer, --columns names it. --axes applies to it.
+std::vector<Eigen::Vector3d> read_accelerometer(const FitArgs& a, io::ReaderOptions ro,
+                                                io::ReaderInfo* info,
+                                                std::array<std::string, 3>* columns) {
+  const io::AxisRemap axes = ro.axes;
+  ro.axes = io::AxisRemap{};
+  ro.accel_axes = axes;
+  ro.accel_columns = a.accel_columns;
+  io::SampleReader reader(a.in.file, ro);
+  std::vector<Eigen::Vector3d> out;
+  io::Row row;
+  bool first = true, has_accel = false;
+  while (reader.next(row)) {
+    if (first) {
+      first = false;
+      has_accel = reader.info().has_accel;
+      if (!has_accel && a.in.columns.empty())
+        throw io::InputError(
+            reader.name(), 0, 0,
+            "no accelerometer columns: the header names none (like ax,ay,az, acc_x or "
+            "'Accelerometer X (g)'); name them with --accel-columns, or with --columns in a file "
+            "that holds only the accelerometer");
+    }
+    out.push_back(has_accel ? row.accel : axes.apply(row.mag));
+  }
+  *info = reader.info();
+  *columns = has_accel ? info->accel_column_names : info->mag_column_names;
+  return out;
 }
 
 int run_fit(FitArgs a) {
@@ -132,6 +169,10 @@ int run_fit(FitArgs a) {
       return kExitUsage;
     }
   }
+  if (a.sensor == "accel" && !a.location.empty())
+    fmt::print(stderr,
+               "magcal fit: note: --location sets a magnetic field strength; ignored for "
+               "--sensor accel\n");
   if (a.field_strength != 0) {
     if (!(a.field_strength > 0) || !std::isfinite(a.field_strength)) {
       fmt::print(stderr, "magcal fit: error: --field-strength must be a positive number, got {}\n",
@@ -148,8 +189,14 @@ int run_fit(FitArgs a) {
 
   std::vector<Eigen::Vector3d> samples;
   io::ReaderInfo info;
+  std::array<std::string, 3> columns;
   try {
-    samples = io::read_magnetometer(a.in.file, ro, &info);
+    if (a.sensor == "accel") {
+      samples = read_accelerometer(a, ro, &info, &columns);
+    } else {
+      samples = io::read_magnetometer(a.in.file, ro, &info);
+      columns = info.mag_column_names;
+    }
   } catch (const io::InputError& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitInput;
@@ -159,9 +206,9 @@ int run_fit(FitArgs a) {
   }
   const std::string display = a.in.display_name();
   if (!a.quiet) {
-    fmt::print(stderr, "magcal fit: read {} samples from {} (columns {}, {}, {}", samples.size(),
-               display, info.mag_column_names[0], info.mag_column_names[1],
-               info.mag_column_names[2]);
+    fmt::print(stderr, "magcal fit: read {} {} samples from {} (columns {}, {}, {}", samples.size(),
+               a.sensor == "accel" ? "accelerometer" : "magnetometer", display, columns[0],
+               columns[1], columns[2]);
     if (info.preamble_lines > 0)
       fmt::print(stderr, "; skipped {} preamble line{}", info.preamble_lines,
                  info.preamble_lines == 1 ? "" : "s");
@@ -177,7 +224,19 @@ int run_fit(FitArgs a) {
       print_compare(span, a);
       return kExitOk;
     }
-    const MethodRun run = run_method(a.method, span, a.settings);
+    FitSettings settings = a.settings;
+    if (a.sensor == "accel" && !settings.field_strength) {
+      // |a| = g. Without --field-strength: standard gravity, or 1 when the data are in g.
+      const MethodRun probe = run_method(a.method, span, settings);
+      const bool in_g = core::usable(probe.status) && probe.calibration.field_strength > 0.5 &&
+                        probe.calibration.field_strength < 2.0;
+      settings.field_strength = in_g ? 1.0 : 9.80665;
+      if (!a.quiet)
+        fmt::print(
+            stderr, "magcal fit: accelerometer: |a| = {} ({}); --field-strength G to change\n",
+            *settings.field_strength, in_g ? "the data are in g" : "standard gravity, m/s^2");
+    }
+    const MethodRun run = run_method(a.method, span, settings);
     if (!core::usable(run.status)) {
       fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", core::to_string(run.status), display,
                  refusal_reason(run, samples.size()));
@@ -204,7 +263,7 @@ int run_fit(FitArgs a) {
                    "scaled so that the output is\n",
                    a.units, run.fitted_field_strength, *model_field);
     }
-    const io::CalibrationRecord rec = make_record(run, span, info, display, ro.axes);
+    const io::CalibrationRecord rec = make_record(run, span, columns, display, ro.axes, a.sensor);
     if (!a.output.empty()) {
       try {
         io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
@@ -266,6 +325,13 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("-o,--output", args->output,
                   "Write the calibration JSON here (atomically: a failed run leaves an existing\n"
                   "file untouched)");
+  cmd->add_option("--sensor", args->sensor,
+                  "mag (default) or accel: calibrate the accelerometer with the same fitters\n"
+                  "(|a| = g: 9.80665, or 1 for data in g, or --field-strength)")
+      ->check(CLI::IsMember({"mag", "accel"}))
+      ->capture_default_str();
+  cmd->add_option("--accel-columns", args->accel_columns,
+                  "--sensor accel: accelerometer columns (names or 1-based indices)");
   cmd->add_option("--location", args->location,
                   "LAT,LON[,ALT_KM]: with --date, take the field strength from the geomagnetic\n"
                   "model (in --units) and warn when the data disagree with it");

@@ -408,3 +408,40 @@ TEST_F(Cli, LocationAndDateGiveFieldStrengthAndDeclination) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, CalibratesAnAccelerometer) {
+  // Still poses spread over the sphere (a golden-angle spiral): specific force of magnitude g
+  // seen through a bias (0.12, -0.2, 0.05) m/s^2 and per-axis gains (1.02, 0.97, 1.01).
+  std::string text = "time,ax,ay,az,mx,my,mz\n";
+  for (int i = 0; i < 400; ++i) {
+    const double z = -1.0 + (2.0 * i + 1.0) / 400.0, t = 2.399963229728653 * i;
+    const double r = std::sqrt(1 - z * z);
+    const double f[3] = {9.80665 * r * std::cos(t), 9.80665 * r * std::sin(t), 9.80665 * z};
+    char line[256];
+    std::snprintf(line, sizeof line, "%d,%.9f,%.9f,%.9f,20,-5,40\n", i, 0.12 + 1.02 * f[0],
+                  -0.2 + 0.97 * f[1], 0.05 + 1.01 * f[2]);
+    text += line;
+  }
+  const fs::path data = write("accel.csv", text);
+  const Result r = run("fit --json --sensor accel --model diagonal '" + data.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("|a| = 9.80665"), std::string::npos) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.at("sensor"), "accelerometer");
+  EXPECT_NEAR(j.at("hard_iron")[0].get<double>(), 0.12, 1e-6);
+  EXPECT_NEAR(j.at("hard_iron")[1].get<double>(), -0.2, 1e-6);
+  EXPECT_NEAR(j.at("hard_iron")[2].get<double>(), 0.05, 1e-6);
+  EXPECT_DOUBLE_EQ(j.at("field_strength").get<double>(), 9.80665);
+  // W undoes the gains: W00 / W11 = 0.97 / 1.02.
+  EXPECT_NEAR(j.at("soft_iron")[0][0].get<double>() / j.at("soft_iron")[1][1].get<double>(),
+              0.97 / 1.02, 1e-6);
+
+  const fs::path mag_only = write("mag.csv", "mx,my,mz\n1,2,3\n");
+  const Result none = run("fit --sensor accel '" + mag_only.string() + "'");
+  EXPECT_EQ(none.code, 3);
+  EXPECT_NE(none.err.find("no accelerometer columns"), std::string::npos) << none.err;
+}
+
+}  // namespace
