@@ -28,7 +28,8 @@ set(MAGCAL_CORE_SOURCES
     src/core/ellipsoid_fit.cpp
     src/core/ml_fit.cpp
     src/core/model_selection.cpp
-    src/core/geomag.cpp)
+    src/core/geomag.cpp
+    src/core/alignment.cpp)
 
 list(TRANSFORM MAGCAL_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/
      OUTPUT_VARIABLE MAGCAL_CORE_SOURCES_ABS)

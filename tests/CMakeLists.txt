@@ -20,7 +20,8 @@ magcal_add_test(test_core
   core/test_model_selection.cpp
   core/test_seed_errata.cpp
   core/test_geomag.cpp
-  core/test_heading.cpp)
+  core/test_heading.cpp
+  core/test_alignment.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The firmware-tier contract, part 1: the core compiles with exceptions and RTTI off, warnings as

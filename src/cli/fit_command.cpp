@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "geomag_options.hpp"
 #include "input_options.hpp"
+#include "magcal/core/alignment.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -30,6 +31,7 @@ struct FitArgs {
   double field_strength = 0;
   std::string location, date, geomag_model = "wmm2025", units = "uT";
   std::string sensor = "mag";
+  bool align = false;
   std::string accel_columns;
   std::string output;
   bool json = false;
@@ -140,6 +142,54 @@ std::vector<Eigen::Vector3d> read_accelerometer(const FitArgs& a, io::ReaderOpti
   return out;
 }
 
+// --align: the magnetometer and, row for row, the accelerometer (both must be in the file).
+std::vector<Eigen::Vector3d> read_both(const FitArgs& a, io::ReaderOptions ro,
+                                       std::vector<Eigen::Vector3d>* accel, io::ReaderInfo* info) {
+  ro.accel_columns = a.accel_columns;
+  io::SampleReader reader(a.in.file, ro);
+  std::vector<Eigen::Vector3d> mag;
+  io::Row row;
+  while (reader.next(row)) {
+    if (mag.empty() && !reader.info().has_accel)
+      throw io::InputError(reader.name(), 0, 0,
+                           "--align needs accelerometer columns next to the magnetometer's (like "
+                           "ax,ay,az or acc_x); name them with --accel-columns");
+    mag.push_back(row.mag);
+    accel->push_back(row.accel);
+  }
+  *info = reader.info();
+  return mag;
+}
+
+// Adds the magnetometer-to-accelerometer rotation to the record, and prints it unless quiet.
+bool add_alignment(io::CalibrationRecord* rec, std::span<const Eigen::Vector3d> mag,
+                   std::span<const Eigen::Vector3d> accel, bool print) {
+  std::vector<Eigen::Vector3d> m_cal(mag.size());
+  for (std::size_t i = 0; i < mag.size(); ++i) m_cal[i] = rec->calibration.apply(mag[i]);
+  const core::AlignmentResult al = core::fit_alignment(m_cal, accel);
+  if (!core::usable(al.status)) {
+    fmt::print(stderr,
+               "magcal fit: refused ({}): the mag-accel alignment needs varied attitudes (tilt "
+               "the device in all directions, not only a flat turn)\n",
+               core::to_string(al.status));
+    return false;
+  }
+  const auto& r = al.r_accel_mag;
+  rec->extra["alignment"] = {
+      {r(0, 0), r(0, 1), r(0, 2)}, {r(1, 0), r(1, 1), r(1, 2)}, {r(2, 0), r(2, 1), r(2, 2)}};
+  rec->extra["alignment_quality"] = {{"dip_deg", al.dip_deg},
+                                     {"dip_std_deg", al.dip_std_deg},
+                                     {"dip_std_unaligned_deg", al.dip_std_identity_deg},
+                                     {"iterations", al.iterations},
+                                     {"status", core::to_string(al.status)}};
+  if (print)
+    fmt::print(stderr,
+               "magcal fit: alignment (v_accel = R v_mag) found: dip {:.2f} deg, spread {:.3f} deg "
+               "(without it {:.3f} deg)\n",
+               al.dip_deg, al.dip_std_deg, al.dip_std_identity_deg);
+  return true;
+}
+
 int run_fit(FitArgs a) {
   io::ReaderOptions ro;
   try {
@@ -187,12 +237,15 @@ int run_fit(FitArgs a) {
     return kExitUsage;
   }
 
-  std::vector<Eigen::Vector3d> samples;
+  std::vector<Eigen::Vector3d> samples, accel;  // accel only with --align
   io::ReaderInfo info;
   std::array<std::string, 3> columns;
   try {
     if (a.sensor == "accel") {
       samples = read_accelerometer(a, ro, &info, &columns);
+    } else if (a.align) {
+      samples = read_both(a, ro, &accel, &info);
+      columns = info.mag_column_names;
     } else {
       samples = io::read_magnetometer(a.in.file, ro, &info);
       columns = info.mag_column_names;
@@ -263,7 +316,8 @@ int run_fit(FitArgs a) {
                    "scaled so that the output is\n",
                    a.units, run.fitted_field_strength, *model_field);
     }
-    const io::CalibrationRecord rec = make_record(run, span, columns, display, ro.axes, a.sensor);
+    io::CalibrationRecord rec = make_record(run, span, columns, display, ro.axes, a.sensor);
+    if (a.align && !add_alignment(&rec, span, accel, !a.quiet)) return kExitRefused;
     if (!a.output.empty()) {
       try {
         io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
@@ -330,8 +384,13 @@ void add_fit_command(CLI::App& app, int* exit_code) {
                   "(|a| = g: 9.80665, or 1 for data in g, or --field-strength)")
       ->check(CLI::IsMember({"mag", "accel"}))
       ->capture_default_str();
-  cmd->add_option("--accel-columns", args->accel_columns,
-                  "--sensor accel: accelerometer columns (names or 1-based indices)");
+  cmd->add_flag("--align", args->align,
+                "Also estimate the rotation from the magnetometer to the accelerometer frame\n"
+                "(needs both sensors' columns and varied attitudes); written as \"alignment\"\n"
+                "and applied by 'magcal heading'");
+  cmd->add_option(
+      "--accel-columns", args->accel_columns,
+      "Accelerometer columns for --sensor accel and --align (names or 1-based indices)");
   cmd->add_option("--location", args->location,
                   "LAT,LON[,ALT_KM]: with --date, take the field strength from the geomagnetic\n"
                   "model (in --units) and warn when the data disagree with it");

@@ -84,6 +84,27 @@ int run_heading(HeadingArgs a) {
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());
     return kExitUsage;
   }
+  // With an alignment the calibrated field is first rotated into the accelerometer frame and
+  // then shares the accelerometer's remap to the body frame.
+  std::optional<Eigen::Matrix3d> alignment;
+  if (rec.extra.contains("alignment")) {
+    try {
+      Eigen::Matrix3d r;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) r(i, j) = rec.extra["alignment"].at(i).at(j).get<double>();
+      if (!r.allFinite() || (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+          r.determinant() < 0)
+        throw std::invalid_argument("not a rotation");
+      alignment = r;
+      mag_to_body = accel_to_body;
+    } catch (const std::exception& e) {
+      fmt::print(stderr,
+                 "magcal heading: error: {}: \"alignment\" must be a 3x3 rotation matrix ({}); "
+                 "fit it again with 'magcal fit --align'\n",
+                 a.calibration, e.what());
+      return kExitInput;
+    }
+  }
   const core::TiltMethod method =
       a.tilt == "seed" ? core::TiltMethod::kSeed : core::TiltMethod::kStandard;
 
@@ -110,7 +131,9 @@ int run_heading(HeadingArgs a) {
                    a.declination_deg ? ",true_heading_deg" : "");
         first = false;
       }
-      const Eigen::Vector3d m_body = mag_to_body.apply(rec.calibration.apply(row.mag));
+      const Eigen::Vector3d m_cal = rec.calibration.apply(row.mag);
+      const Eigen::Vector3d m_body =
+          mag_to_body.apply(alignment ? (*alignment * m_cal).eval() : m_cal);
       const core::Heading h = accel ? core::tilt_compensated_heading<double>(
                                           m_body, accel_to_body.apply(row.accel), method)
                                     : core::level_heading<double>(m_body);

@@ -445,3 +445,60 @@ TEST_F(Cli, CalibratesAnAccelerometer) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
+  // Magnetometer frame = NED body; the accelerometer chip is turned 90 degrees about z:
+  // v_accel = Q v_mag with Q = Rz(90). Hard iron (10, -5, 3) on the magnetometer.
+  const double d = M_PI / 180.0;
+  std::string text = "mx,my,mz,ax,ay,az\n";
+  std::vector<double> yaws;
+  for (int yaw = 0; yaw < 360; yaw += 30)
+    for (int pitch : {-40, 0, 40})
+      for (int roll : {-50, 0, 50}) {
+        const double psi = yaw * d, th = pitch * d, ph = roll * d;
+        const double cps = std::cos(psi), sps = std::sin(psi), ct = std::cos(th), st = std::sin(th),
+                     cp = std::cos(ph), sp = std::sin(ph);
+        const double r[3][3] = {{cps * ct, cps * st * sp - sps * cp, cps * st * cp + sps * sp},
+                                {sps * ct, sps * st * sp + cps * cp, sps * st * cp - cps * sp},
+                                {-st, ct * sp, ct * cp}};
+        const double mw[3] = {25.0, 0, 43.30127}, fw[3] = {0, 0, -9.81};
+        double mb[3], fb[3];
+        for (int i = 0; i < 3; ++i) {
+          mb[i] = r[0][i] * mw[0] + r[1][i] * mw[1] + r[2][i] * mw[2];
+          fb[i] = r[0][i] * fw[0] + r[1][i] * fw[1] + r[2][i] * fw[2];
+        }
+        char line[256];  // accel frame: Rz(90) (x, y, z) = (-y, x, z)
+        std::snprintf(line, sizeof line, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", mb[0] + 10, mb[1] - 5,
+                      mb[2] + 3, -fb[1], fb[0], fb[2]);
+        text += line;
+        yaws.push_back(yaw);
+      }
+  const fs::path data = write("both.csv", text);
+  const fs::path cal = dir_ / "cal.json";
+  const Result fit =
+      run("fit --model offset --align -o '" + cal.string() + "' '" + data.string() + "'");
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  const auto j = nlohmann::json::parse(slurp(cal));
+  const double q[3][3] = {{0, -1, 0}, {1, 0, 0}, {0, 0, 1}};
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(j.at("alignment")[i][k].get<double>(), q[i][k], 1e-6) << i << k;
+  EXPECT_NEAR(j.at("alignment_quality").at("dip_deg").get<double>(), 60.0, 1e-4);
+
+  // The accelerometer's axes map to the body by y,-x,z; the aligned field follows them.
+  const Result h =
+      run("heading -c '" + cal.string() + "' --accel-axes y,-x,z '" + data.string() + "'");
+  ASSERT_EQ(h.code, 0) << h.err;
+  std::istringstream lines(h.out);
+  std::string line;
+  std::getline(lines, line);
+  for (double yaw : yaws) {
+    ASSERT_TRUE(std::getline(lines, line));
+    const double heading = std::stod(line.substr(0, line.find(',')));
+    EXPECT_NEAR(std::remainder(heading - yaw, 360.0), 0.0, 0.01) << line;
+  }
+}
+
+}  // namespace

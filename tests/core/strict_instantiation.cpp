@@ -1,5 +1,6 @@
 // Compiled only into the strict (-fno-exceptions -fno-rtti -Werror) object library: includes every
 // public core header so that each of them, not only the sources, is held to the firmware contract.
+#include "magcal/core/alignment.hpp"
 #include "magcal/core/calibration.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
