@@ -10,6 +10,8 @@
 
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/geomag.hpp"
+#include "magcal/core/heading.hpp"
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
@@ -139,8 +141,36 @@ void BM_ReadCsv(benchmark::State& st) {
   std::remove(path.c_str());
 }
 
+// One degree-12 WMM2025 synthesis (value and yearly rates) at a different point each time.
+void BM_FieldWmm2025(benchmark::State& st) {
+  double lat = -80;
+  magcal::core::FieldResult r;
+  for (auto _ : st) {
+    lat = lat > 80 ? -80 : lat + 0.37;
+    benchmark::DoNotOptimize(magcal::core::evaluate_field(magcal::core::GeomagModel::kWmm2025,
+                                                          {lat, 8.5, 0.4}, 2026.9, &r));
+  }
+  st.SetItemsProcessed(st.iterations());
+}
+
+// One tilt-compensated heading (calibration applied) per row.
+void BM_HeadingPerRow(benchmark::State& st) {
+  const auto s = first(1024);
+  magcal::core::Calibration<double> cal;
+  cal.hard_iron = Eigen::Vector3d(412.0, -233.0, 1017.0);
+  const Eigen::Vector3d f(0.3, -0.2, -9.7);
+  std::size_t i = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(
+        magcal::core::tilt_compensated_heading<double>(cal.apply(s[i++ & 1023]), f));
+  }
+  st.SetItemsProcessed(st.iterations());
+}
+
 }  // namespace
 
+BENCHMARK(BM_FieldWmm2025);
+BENCHMARK(BM_HeadingPerRow);
 BENCHMARK(BM_MinMax)->RangeMultiplier(10)->Range(1000, 1000000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SphereNewton)
     ->RangeMultiplier(10)

@@ -182,6 +182,21 @@ bool add_alignment(io::CalibrationRecord* rec, std::span<const Eigen::Vector3d> 
                                      {"dip_std_unaligned_deg", al.dip_std_identity_deg},
                                      {"iterations", al.iterations},
                                      {"status", core::to_string(al.status)}};
+  if (!al.r_axis_aligned.isIdentity()) {
+    // v_accel[i] = sign * v_mag[source]: the magnetometer remap that matches the accelerometer.
+    std::string remap;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        if (al.r_axis_aligned(i, j) != 0)
+          remap +=
+              fmt::format("{}{}{}", i ? "," : "", al.r_axis_aligned(i, j) < 0 ? "-" : "", "xyz"[j]);
+    fmt::print(stderr,
+               "magcal fit: note: the magnetometer's axes are flipped or swapped against the "
+               "accelerometer's (common on ICM-20948 and LSM9DS1 boards); the alignment includes "
+               "it, or fit with --axes {} to put the magnetometer in the accelerometer's frame\n",
+               remap);
+    rec->extra["alignment_quality"]["axis_remap"] = remap;
+  }
   if (print)
     fmt::print(stderr,
                "magcal fit: alignment (v_accel = R v_mag) found: dip {:.2f} deg, spread {:.3f} deg "

@@ -76,6 +76,7 @@ AlignmentResult fit_alignment(std::span<const Vector3<double>> m_cal,
       }
     }
 
+  out.r_axis_aligned = r;
   out.status = FitStatus::kMaxIterations;
   // Residuals in angle, not in the dot product: the variance of sin(dip) can be made small by
   // pushing every dip towards 90 degrees, where the sine is flat; angles have no such attractor.

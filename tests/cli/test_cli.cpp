@@ -486,6 +486,7 @@ TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
     for (int k = 0; k < 3; ++k)
       EXPECT_NEAR(j.at("alignment")[i][k].get<double>(), q[i][k], 1e-6) << i << k;
   EXPECT_NEAR(j.at("alignment_quality").at("dip_deg").get<double>(), 60.0, 1e-4);
+  EXPECT_NE(fit.err.find("--axes -y,x,z"), std::string::npos) << fit.err;  // the mix-up
 
   // The accelerometer's axes map to the body by y,-x,z; the aligned field follows them.
   const Result h =
@@ -498,6 +499,39 @@ TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
     ASSERT_TRUE(std::getline(lines, line));
     const double heading = std::stod(line.substr(0, line.find(',')));
     EXPECT_NEAR(std::remainder(heading - yaw, 360.0), 0.0, 0.01) << line;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+TEST_F(Cli, HeadingFromEnuInput) {
+  // The same poses written in ENU sensor axes (x right, y forward, z up): x_enu = y_ned,
+  // y_enu = x_ned, z_enu = -z_ned, for both sensors.
+  std::istringstream ned(heading_rows(true));
+  std::string line, text = "mx,my,mz,ax,ay,az\n";
+  std::getline(ned, line);
+  while (std::getline(ned, line)) {
+    double v[6];
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3],
+                          &v[4], &v[5]),
+              6);
+    char out[256];  // the hard iron (10, -5, 3) is in NED axes: remove it, convert, add it back
+    const double m[3] = {v[0] - 10, v[1] + 5, v[2] - 3};
+    std::snprintf(out, sizeof out, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", m[1] + 10, m[0] - 5,
+                  -m[2] + 3, v[4], v[3], -v[5]);
+    text += out;
+  }
+  const fs::path cal = write("cal.json", kOffsetCalibration);
+  const fs::path data = write("enu.csv", text);
+  const Result r = run("heading -c '" + cal.string() + "' --frame enu '" + data.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::getline(lines, line);
+  for (double expected : {0.0, 90.0, 200.0, 315.0}) {
+    ASSERT_TRUE(std::getline(lines, line));
+    EXPECT_NEAR(std::remainder(std::stod(line) - expected, 360.0), 0.0, 0.002) << line;
   }
 }
 

@@ -52,12 +52,26 @@ TEST(Alignment, RecoversAFullRotationAndTheDip) {
   EXPECT_NEAR(r0.dip_deg, 64.0, 1e-6);
   EXPECT_LT(r0.dip_std_deg, 1e-6);
   EXPECT_GT(r0.dip_std_identity_deg, 10.0);
+  EXPECT_TRUE(r0.r_axis_aligned.isApprox(mount, 1e-12));  // the mounting is found
 
   const Data noisy = tumble(truth, 64.0, 0.005, 2000, 2);
   const auto r = magcal::core::fit_alignment(noisy.m, noisy.f);
   ASSERT_EQ(r.status, magcal::core::FitStatus::kConverged);
   EXPECT_LT(rotation_angle_deg(r.r_accel_mag, truth), 0.2);
   EXPECT_NEAR(r.dip_deg, 64.0, 0.05);
+}
+
+TEST(Alignment, ThreeDegreesOfMisalignmentWithNoise) {
+  const Eigen::Matrix3d truth =
+      Eigen::AngleAxisd(3.0 * M_PI / 180.0, Eigen::Vector3d(-2, 1, 3).normalized())
+          .toRotationMatrix();
+  const Data d = tumble(truth, 60.0, 0.003, 2000, 3);
+  const auto r = magcal::core::fit_alignment(d.m, d.f);
+  ASSERT_EQ(r.status, magcal::core::FitStatus::kConverged);
+  EXPECT_LT(rotation_angle_deg(r.r_accel_mag, truth), 0.2);
+  EXPECT_LT(3.0 * r.dip_std_deg, r.dip_std_identity_deg)
+      << r.dip_std_deg << " vs " << r.dip_std_identity_deg;
+  EXPECT_TRUE(r.r_axis_aligned.isIdentity());
 }
 
 TEST(Alignment, RefusesTooLittleVariety) {

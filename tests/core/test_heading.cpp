@@ -34,7 +34,7 @@ double angle_diff(double a, double b) {
 
 TEST(Heading, TiltCompensationRecoversYawPitchRollAndDip) {
   std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> yaw(0, 360), pitch(-75, 75), roll(-175, 175);
+  std::uniform_real_distribution<double> yaw(0, 360), pitch(-85, 85), roll(-180, 180);
   for (int i = 0; i < 500; ++i) {
     const double psi = yaw(rng), theta = pitch(rng), phi = roll(rng);
     const Pose p = pose(psi, theta, phi, 62.0);
@@ -43,7 +43,7 @@ TEST(Heading, TiltCompensationRecoversYawPitchRollAndDip) {
     EXPECT_NEAR(h.attitude.pitch_deg, theta, 1e-9);
     EXPECT_NEAR(angle_diff(h.attitude.roll_deg, phi), 0.0, 1e-9);
     EXPECT_NEAR(h.dip_deg, 62.0, 1e-9);
-    EXPECT_TRUE(h.reliable);
+    EXPECT_EQ(h.reliable, std::fabs(theta) <= magcal::core::kMaxReliablePitchDeg);
     EXPECT_GE(h.heading_deg, 0.0);
     EXPECT_LT(h.heading_deg, 360.0);
   }

@@ -2,8 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <string>
 
 #include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/heading.hpp"
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
 #include "magcal/core/residuals.hpp"
@@ -67,3 +72,80 @@ TEST(Qmc5883lTumble, RlsIsWorseThanTheFullModel) {
 }
 
 }  // namespace
+
+// BROAD trial 01 (tests/data/broad/SOURCE.md): heading against the OptiTrack truth.
+namespace broad {
+
+struct Row {
+  double gyro[3], acc[3], mag[3], q[4];
+};
+
+std::vector<Row> read_rows() {
+  std::ifstream in(MAGCAL_TEST_DATA_DIR "/broad/01_undisturbed_slow_rotation_A_dec5.csv");
+  EXPECT_TRUE(in.good()) << "BROAD test file missing";
+  std::string line;
+  std::getline(in, line);  // header: time_s, gyr xyz, acc xyz, mag xyz, opt_qw..qz, movement
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    double v[15];
+    const char* p = line.c_str();
+    for (double& x : v) {
+      char* end;
+      x = std::strtod(p, &end);
+      p = *end == ',' ? end + 1 : end;
+    }
+    Row r;
+    for (int i = 0; i < 3; ++i) r.gyro[i] = v[1 + i], r.acc[i] = v[4 + i], r.mag[i] = v[7 + i];
+    for (int i = 0; i < 4; ++i) r.q[i] = v[10 + i];
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+TEST(BroadTrial01, QuasiStaticHeadingWithinThreeDegreesOfTheTruth) {
+  const std::vector<Row> rows = read_rows();
+  ASSERT_EQ(rows.size(), 11388u);
+  std::vector<Eigen::Vector3d> mag;
+  for (const auto& r : rows) mag.emplace_back(r.mag[0], r.mag[1], r.mag[2]);
+  magcal::core::MlFitOptions<double> o;
+  const auto fit = magcal::core::fit_ml<double>(std::span<const Eigen::Vector3d>(mag), o);
+  ASSERT_EQ(fit.status, magcal::core::FitStatus::kConverged);
+  // Sensor axes: x right, y forward, z up (ENU-like); NED body: x = y, y = x, z = -z.
+  const auto enu_to_ned = [](const double* v) { return Eigen::Vector3d(v[1], v[0], -v[2]); };
+  double sum_sin = 0, sum_cos = 0;
+  std::vector<double> errors;
+  for (const auto& r : rows) {
+    const double w = r.q[0], x = r.q[1], y = r.q[2], z = r.q[3];
+    if (!std::isfinite(w + x + y + z)) continue;
+    const double acc = std::sqrt(r.acc[0] * r.acc[0] + r.acc[1] * r.acc[1] + r.acc[2] * r.acc[2]);
+    const double gyro =
+        std::sqrt(r.gyro[0] * r.gyro[0] + r.gyro[1] * r.gyro[1] + r.gyro[2] * r.gyro[2]);
+    const Eigen::Vector3d m_cal =
+        fit.calibration.apply(Eigen::Vector3d(r.mag[0], r.mag[1], r.mag[2]));
+    const double m_enu[3] = {m_cal.x(), m_cal.y(), m_cal.z()};
+    const auto h =
+        magcal::core::tilt_compensated_heading<double>(enu_to_ned(m_enu), enu_to_ned(r.acc));
+    // Quasi-static rows, as the issue defines them.
+    if (std::fabs(acc - 9.81) > 0.3 || gyro > 0.3 || std::fabs(h.attitude.pitch_deg) >= 60)
+      continue;
+    // Truth: the body's forward axis (sensor y) rotated into east-north-up, clockwise from north.
+    const double fx = 2 * (x * y - w * z), fy = 1 - 2 * (x * x + z * z);
+    const double truth = std::atan2(fx, fy) * 180.0 / M_PI;
+    const double e = std::remainder(h.heading_deg - truth, 360.0);
+    errors.push_back(e);
+    sum_sin += std::sin(e * M_PI / 180.0);
+    sum_cos += std::cos(e * M_PI / 180.0);
+  }
+  EXPECT_GT(errors.size(), 4000u);
+  const double offset = std::atan2(sum_sin, sum_cos) * 180.0 / M_PI;  // north vs magnetic north
+  double sq = 0;
+  for (double e : errors) sq += std::pow(std::remainder(e - offset, 360.0), 2);
+  const double rms = std::sqrt(sq / static_cast<double>(errors.size()));
+  RecordProperty("quasi_static_rows", static_cast<int>(errors.size()));
+  RecordProperty("rms_deg", std::to_string(rms));
+  RecordProperty("offset_deg", std::to_string(offset));
+  EXPECT_LE(rms, 3.0);
+  EXPECT_LT(std::fabs(offset), 5.0);
+}
+
+}  // namespace broad

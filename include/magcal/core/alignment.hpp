@@ -29,6 +29,9 @@ struct AlignmentOptions {
 
 struct AlignmentResult {
   Matrix3<double> r_accel_mag = Matrix3<double>::Identity();  ///< v_accel = R v_mag
+  /// The axis-aligned rotation (a signed permutation) the search started from: not the identity
+  /// when the board mounts its magnetometer with axes flipped or swapped against the accelerometer.
+  Matrix3<double> r_axis_aligned = Matrix3<double>::Identity();
   double dip_deg = 0;               ///< mean inclination of the field below the horizontal
   double dip_std_deg = 0;           ///< its spread over the samples, with R applied
   double dip_std_identity_deg = 0;  ///< the spread with R = I, for comparison
