@@ -75,6 +75,28 @@ void report(const char* table, const std::vector<MaxError>& errors) {
   std::printf("\n");
 }
 
+// One row of the WMM test-value layout (both WMM2025 HIGHPREC and WMM2020): year, height, lat,
+// lon, D, I, H, X, Y, Z, F, dD, dI, dH, dX, dY, dZ, dF; errors in the order X Y Z H F D I dX dY dZ
+// dH dF dD dI.
+void check_test_value_row(const FieldResult& r, const std::vector<double>& w, int k,
+                          std::vector<MaxError>* errors) {
+  auto& e = *errors;
+  e[0].check(r.value.x_nt, w[7], k);
+  e[1].check(r.value.y_nt, w[8], k);
+  e[2].check(r.value.z_nt, w[9], k);
+  e[3].check(r.value.h_nt, w[6], k);
+  e[4].check(r.value.f_nt, w[10], k);
+  e[5].check(r.value.declination_deg, w[4], k);
+  e[6].check(r.value.inclination_deg, w[5], k);
+  e[7].check(r.rate_per_year.x_nt, w[14], k);
+  e[8].check(r.rate_per_year.y_nt, w[15], k);
+  e[9].check(r.rate_per_year.z_nt, w[16], k);
+  e[10].check(r.rate_per_year.h_nt, w[13], k);
+  e[11].check(r.rate_per_year.f_nt, w[17], k);
+  e[12].check(r.rate_per_year.declination_deg, w[11], k);
+  e[13].check(r.rate_per_year.inclination_deg, w[12], k);
+}
+
 // WMM2025_FINAL_TEST_VALUES_HIGHPREC.txt: 100 points 2025.0-2029.5, heights 0-100 km. Columns:
 // year, height km, lat, lon, D, I, H, X, Y, Z, F, dD/dt, dI/dt, dH/dt, dX/dt, dY/dt, dZ/dt,
 // dF/dt. Intensities and rates are printed to 1e-6 nT (nT/yr); D and I only to 0.01 deg, the
@@ -91,20 +113,7 @@ TEST(GeomagWmm2025, ReproducesTheHundredHighPrecisionTestPoints) {
     const auto& w = rows[i];
     const int k = static_cast<int>(i) + 1;
     const FieldResult r = field(GeomagModel::kWmm2025, w[0], w[1], w[2], w[3]);
-    e[0].check(r.value.x_nt, w[7], k);
-    e[1].check(r.value.y_nt, w[8], k);
-    e[2].check(r.value.z_nt, w[9], k);
-    e[3].check(r.value.h_nt, w[6], k);
-    e[4].check(r.value.f_nt, w[10], k);
-    e[5].check(r.value.declination_deg, w[4], k);
-    e[6].check(r.value.inclination_deg, w[5], k);
-    e[7].check(r.rate_per_year.x_nt, w[14], k);
-    e[8].check(r.rate_per_year.y_nt, w[15], k);
-    e[9].check(r.rate_per_year.z_nt, w[16], k);
-    e[10].check(r.rate_per_year.h_nt, w[13], k);
-    e[11].check(r.rate_per_year.f_nt, w[17], k);
-    e[12].check(r.rate_per_year.declination_deg, w[11], k);
-    e[13].check(r.rate_per_year.inclination_deg, w[12], k);
+    check_test_value_row(r, w, k, &e);
   }
   report("WMM2025 100 high-precision points", e);
 }
@@ -164,20 +173,7 @@ TEST(GeomagWmm2020, ReproducesTheHundredTestPoints) {
     const auto& w = rows[i];
     const int k = static_cast<int>(i) + 1;
     const FieldResult r = field(GeomagModel::kWmm2020, w[0], w[1], w[2], w[3]);
-    e[0].check(r.value.x_nt, w[7], k);
-    e[1].check(r.value.y_nt, w[8], k);
-    e[2].check(r.value.z_nt, w[9], k);
-    e[3].check(r.value.h_nt, w[6], k);
-    e[4].check(r.value.f_nt, w[10], k);
-    e[5].check(r.value.declination_deg, w[4], k);
-    e[6].check(r.value.inclination_deg, w[5], k);
-    e[7].check(r.rate_per_year.x_nt, w[14], k);
-    e[8].check(r.rate_per_year.y_nt, w[15], k);
-    e[9].check(r.rate_per_year.z_nt, w[16], k);
-    e[10].check(r.rate_per_year.h_nt, w[13], k);
-    e[11].check(r.rate_per_year.f_nt, w[17], k);
-    e[12].check(r.rate_per_year.declination_deg, w[11], k);
-    e[13].check(r.rate_per_year.inclination_deg, w[12], k);
+    check_test_value_row(r, w, k, &e);
   }
   report("WMM2020 100 points", e);
 }

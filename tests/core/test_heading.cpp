@@ -80,6 +80,22 @@ TEST(Heading, SeedRotationMatchesForOneAngleAndDiffersForTwo) {
   EXPECT_GT(std::fabs(angle_diff(seed.heading_deg, 140.0)), 1.0);
 }
 
+TEST(Heading, SeedOptionIsExactlyTheSeedsRotation) {
+  // --tilt seed: [X_h Y_h Z_h] = R_x(gamma) R_y(theta) [X Y Z] with the seed's "Roll (theta)" about
+  // y and "pitch (gamma)" about x, taken from the accelerometer as our pitch and roll; heading =
+  // atan2(-Y_h, X_h). Built here from Eigen's rotation matrices, independently of heading.hpp.
+  const Pose p = pose(77.0, 35.0, -50.0, 58.0);
+  const auto att = magcal::core::attitude_from_accel<double>(p.f);
+  const double theta = att.pitch_deg * kDeg, gamma = att.roll_deg * kDeg;
+  const Eigen::Matrix3d rx = Eigen::AngleAxisd(gamma, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d ry = Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d h = rx * ry * p.m;
+  const double expected = std::fmod(std::atan2(-h.y(), h.x()) / kDeg + 360.0, 360.0);
+  const Heading seed = magcal::core::tilt_compensated_heading<double>(p.m, p.f, TiltMethod::kSeed);
+  EXPECT_NEAR(seed.heading_deg, expected, 1e-9);
+  EXPECT_NEAR(seed.dip_deg, std::atan2(h.z(), std::hypot(h.x(), h.y())) / kDeg, 1e-9);
+}
+
 TEST(Heading, FlagsNearVerticalPitch) {
   const Pose ok = pose(10.0, 79.0, 5.0, 60.0), steep = pose(10.0, 85.0, 5.0, 60.0);
   EXPECT_TRUE(magcal::core::tilt_compensated_heading<double>(ok.m, ok.f).reliable);
