@@ -67,7 +67,8 @@ if(MAGCAL_BUILD_DESKTOP)
   add_library(magcal_io
               src/io/sample_reader.cpp
               src/io/calibration_json.cpp
-              src/io/atomic_file.cpp)
+              src/io/atomic_file.cpp
+              src/io/simulate.cpp)
   add_library(magcal::io ALIAS magcal_io)
   set_target_properties(magcal_io PROPERTIES EXPORT_NAME io OUTPUT_NAME magcal_io)
   target_include_directories(magcal_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -82,8 +83,10 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/apply_command.cpp
                  src/cli/field_command.cpp
                  src/cli/heading_command.cpp
+                 src/cli/simulate_command.cpp
                  src/cli/methods.cpp
-                 src/cli/geomag_options.cpp)
+                 src/cli/geomag_options.cpp
+                 src/cli/coverage_report.cpp)
   target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
                                        nlohmann_json::nlohmann_json CLI11::CLI11)
   target_compile_options(magcal PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

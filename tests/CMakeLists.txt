@@ -21,7 +21,8 @@ magcal_add_test(test_core
   core/test_seed_errata.cpp
   core/test_geomag.cpp
   core/test_heading.cpp
-  core/test_alignment.cpp)
+  core/test_alignment.cpp
+  core/test_coverage.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The firmware-tier contract, part 1: the core compiles with exceptions and RTTI off, warnings as
@@ -48,7 +49,8 @@ if(MAGCAL_BUILD_DESKTOP)
   magcal_add_test(test_io
     io/test_sample_reader.cpp
     io/test_calibration_json.cpp
-    io/test_atomic_file.cpp)
+    io/test_atomic_file.cpp
+    io/test_simulate.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
 
   magcal_add_test(test_recordings core/test_recordings.cpp)

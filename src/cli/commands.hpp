@@ -23,5 +23,7 @@ void add_apply_command(CLI::App& app, int* exit_code);
 void add_field_command(CLI::App& app, int* exit_code);
 /// Registers `heading`.
 void add_heading_command(CLI::App& app, int* exit_code);
+/// Registers `simulate` (synthetic recordings with a known truth).
+void add_simulate_command(CLI::App& app, int* exit_code);
 
 }  // namespace magcal::cli

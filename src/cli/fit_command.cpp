@@ -11,9 +11,11 @@
 #include <string>
 
 #include "commands.hpp"
+#include "coverage_report.hpp"
 #include "geomag_options.hpp"
 #include "input_options.hpp"
 #include "magcal/core/alignment.hpp"
+#include "magcal/core/coverage.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -54,6 +56,9 @@ io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::V
   rec.quality.residual_std_percent = res.std_percent;
   rec.quality.residual_max = res.max_abs;
   rec.quality.iterations = run.iterations;
+  core::CoverageMap coverage;
+  for (const auto& x : samples) coverage.update(run.calibration.apply(x));
+  rec.quality.coverage_percent = coverage.percent();
   rec.quality.status = core::to_string(run.status);
   rec.extra = run.extra;
   rec.extra["input"] = {{"file", display}, {"columns", {columns[0], columns[1], columns[2]}}};
@@ -71,7 +76,8 @@ std::string matrix_rows(const Eigen::Matrix3d& w, const char* indent) {
   return out;
 }
 
-void print_text(const io::CalibrationRecord& rec, const MethodRun& run) {
+void print_text(const io::CalibrationRecord& rec, const MethodRun& run,
+                std::span<const Eigen::Vector3d> samples) {
   const auto& c = rec.calibration;
   const auto& q = rec.quality;
   fmt::print("method          {}\n", rec.method);
@@ -87,6 +93,15 @@ void print_text(const io::CalibrationRecord& rec, const MethodRun& run) {
   fmt::print("residual        rms {:.4g} ({:.3f} % of F), std {:.4g} ({:.3f} %), max {:.4g}\n",
              q.rms_residual, q.rms_residual_percent, q.residual_std, q.residual_std_percent,
              q.residual_max);
+  if (q.coverage_percent) {
+    core::CoverageMap coverage;
+    for (const auto& x : samples) coverage.update(c.apply(x));
+    fmt::print(
+        "coverage        {:.0f} % of the sphere of directions ({} of 100 equal-area cells)\n",
+        *q.coverage_percent, coverage.covered_cells());
+    fmt::print("{}", coverage_map_text(coverage, "                "));
+    for (const auto& m : missing_directions(coverage)) fmt::print("                {}\n", m);
+  }
   fmt::print("samples         {}\n", q.samples);
   fmt::print("iterations      {}, status {}\n", q.iterations, q.status);
 }
@@ -344,7 +359,7 @@ int run_fit(FitArgs a) {
     if (a.json) {
       fmt::print("{}\n", io::to_json_string(rec));
     } else {
-      print_text(rec, run);
+      print_text(rec, run, span);
       if (!a.output.empty()) fmt::print("written to      {}\n", a.output);
     }
   } catch (const std::invalid_argument& e) {

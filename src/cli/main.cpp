@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   magcal::cli::add_apply_command(app, &exit_code);
   magcal::cli::add_field_command(app, &exit_code);
   magcal::cli::add_heading_command(app, &exit_code);
+  magcal::cli::add_simulate_command(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

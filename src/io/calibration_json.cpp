@@ -139,6 +139,7 @@ ordered_json to_ordered_json(const CalibrationRecord& r) {
   qj["residual_max"] = q.residual_max;
   qj["iterations"] = q.iterations;
   qj["status"] = q.status;
+  if (q.coverage_percent) qj["coverage_percent"] = *q.coverage_percent;
   o["quality"] = std::move(qj);
 
   if (r.extra.is_object()) {
@@ -403,6 +404,11 @@ CalibrationQuality parse_quality(const std::string& file, const json& root) {
   number("residual_max", q.residual_max);
   count("iterations", q.iterations);
   q.status = optional_string(file, v, "status", "\"quality\".", q.status);
+  if (v.contains("coverage_percent")) {
+    double c = 0;
+    number("coverage_percent", c);
+    q.coverage_percent = c;
+  }
   return q;
 }
 

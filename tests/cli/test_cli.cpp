@@ -536,3 +536,59 @@ TEST_F(Cli, HeadingFromEnuInput) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, CoverageIsReportedAndExplained) {
+  // The bundled tumble reaches all 100 equal-area cells; the x-io set only about 20 % (both as the
+  // data's own notes say).
+  const auto full = nlohmann::json::parse(run("fit -q --json '" + kQmc + "'").out);
+  EXPECT_DOUBLE_EQ(full.at("quality").at("coverage_percent").get<double>(), 100.0);
+  const std::string xio = MAGCAL_TEST_DATA_DIR "/xio-fusion/sensor_data_every5th.csv";
+  const Result r = run("fit -q --model offset '" + xio + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto pos = r.out.find("coverage        ");
+  ASSERT_NE(pos, std::string::npos) << r.out;
+  const double percent = std::stod(r.out.substr(pos + 16));
+  EXPECT_GE(percent, 15.0);
+  EXPECT_LE(percent, 25.0);
+  EXPECT_NE(r.out.find("few samples with the field along the sensor's +Z axis"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("-Z"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+TEST_F(Cli, SimulateThenFitRecoversTheTruth) {
+  const fs::path csv = dir_ / "sim.csv", truth = dir_ / "truth.json";
+  const std::string sim = "simulate -o '" + csv.string() + "' --truth '" + truth.string() +
+                          "' --samples 2000 --seed 7 --motion tumble --noise-percent 1";
+  Result r = run(sim);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string first = slurp(csv);
+  ASSERT_EQ(run(sim).code, 0);
+  EXPECT_EQ(slurp(csv), first);  // the same seed, the same bytes
+  const auto t = nlohmann::json::parse(slurp(truth));
+  EXPECT_EQ(t["method"], "truth");
+  EXPECT_EQ(t["model"], "full");
+  EXPECT_EQ(t["simulation"]["motion"], "tumble");
+  EXPECT_EQ(t["simulation"]["samples"], 2000);
+  r = run("fit -q --json '" + csv.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto f = nlohmann::json::parse(r.out);
+  const double field = t["field_strength"].get<double>();
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(f["hard_iron"][i].get<double>(), t["hard_iron"][i].get<double>(), 0.01 * field)
+        << i;
+  EXPECT_NEAR(f["field_strength"].get<double>(), field, 0.01 * field);
+  // Bad options are usage errors and write nothing.
+  const fs::path none = dir_ / "none.csv";
+  EXPECT_EQ(run("simulate -o '" + none.string() + "' --soft-iron-ratio 0.5").code, 2);
+  EXPECT_EQ(run("simulate -o '" + none.string() + "' --hard-iron 1,2").code, 2);
+  EXPECT_EQ(run("simulate -o '" + none.string() + "' --hard-iron 1,2,3 --offset-ratio 2").code, 2);
+  EXPECT_FALSE(fs::exists(none));
+}
+
+}  // namespace

@@ -2,6 +2,7 @@
 // public core header so that each of them, not only the sources, is held to the firmware contract.
 #include "magcal/core/alignment.hpp"
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/coverage.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
 #include "magcal/core/geomag.hpp"
@@ -21,6 +22,7 @@ template class ResidualAccumulator<float>;
 template class ResidualAccumulator<double>;
 template struct Normalization<float>;
 template struct Normalization<double>;
+template void CoverageMap::update<float>(const Vector3<float>&);
 template Heading tilt_compensated_heading<float>(const Vector3<float>&, const Vector3<float>&,
                                                  TiltMethod);
 template Heading level_heading<float>(const Vector3<float>&);

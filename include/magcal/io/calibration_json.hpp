@@ -28,6 +28,7 @@
 
 #include <cstddef>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -64,6 +65,8 @@ struct CalibrationQuality {
   double residual_max = 0;          ///< max ||m_cal| - F|.
   int iterations = 0;
   std::string status = "converged";  ///< core::to_string(FitStatus) of the fit.
+  /// Share of the 100 equal-area cells of the sphere of directions reached (core/coverage.hpp).
+  std::optional<double> coverage_percent;
 };
 
 /// Everything a calibration file holds.

@@ -1,0 +1,124 @@
+// magcal simulate: a synthetic recording with a known truth calibration and attitude.
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+
+#include "commands.hpp"
+#include "magcal/io/atomic_file.hpp"
+#include "magcal/io/calibration_json.hpp"
+#include "magcal/io/simulate.hpp"
+
+namespace magcal::cli {
+namespace {
+
+struct SimulateArgs {
+  std::string output, truth;
+  io::SimulationOptions options;
+  std::string motion = "tumble";
+  std::string hard_iron;
+};
+
+Eigen::Vector3d parse_vector(const std::string& text, const char* option) {
+  Eigen::Vector3d v;
+  std::size_t pos = 0;
+  for (int i = 0; i < 3; ++i) {
+    const std::size_t end = text.find(',', pos);
+    if ((i < 2) != (end != std::string::npos))
+      throw std::invalid_argument(fmt::format("{} expects x,y,z, not '{}'", option, text));
+    const std::string item = text.substr(pos, i < 2 ? end - pos : std::string::npos);
+    std::size_t used = 0;
+    try {
+      v[i] = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size())
+      throw std::invalid_argument(
+          fmt::format("{} expects three numbers x,y,z, not '{}'", option, text));
+    pos = end + 1;
+  }
+  return v;
+}
+
+int run_simulate(SimulateArgs a) {
+  io::Simulation sim;
+  try {
+    a.options.motion = io::parse_motion(a.motion);
+    if (!a.hard_iron.empty()) a.options.hard_iron = parse_vector(a.hard_iron, "--hard-iron");
+    sim = io::simulate(a.options);
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "magcal simulate: error: {}\n", e.what());
+    return kExitUsage;
+  }
+  try {
+    io::AtomicFileWriter file(a.output);
+    io::write_csv(file.stream(), sim);
+    if (!a.truth.empty()) {
+      // Both outputs or neither: the truth is written before the recording is committed.
+      io::write_file_atomically(a.truth, io::to_json_string(io::truth_record(sim)));
+    }
+    file.commit();
+  } catch (const std::runtime_error& e) {
+    fmt::print(stderr, "magcal simulate: error: {}\n", e.what());
+    return kExitOutput;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_simulate_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<SimulateArgs>();
+  io::SimulationOptions& o = args->options;
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Synthetic recording with a known truth: m_raw = b + W^-1 (R^T field_ned) + noise and\n"
+      "accelerometer specific force R^T (0, 0, -9.80665) + noise, NED body frame. Writes CSV\n"
+      "mx,my,mz,ax,ay,az,heading_deg,pitch_deg,roll_deg,outlier; --truth writes the truth\n"
+      "calibration (method \"truth\"). The same seed gives the same file.\n"
+      "Conventions: docs/conventions.md.");
+  cmd->add_option("-o,--output", args->output, "Write the CSV here (atomically)")->required();
+  cmd->add_option("--truth", args->truth, "Write the truth calibration JSON here (atomically)");
+  cmd->add_option("--samples", o.samples, "Number of samples")->capture_default_str();
+  cmd->add_option("--seed", o.seed, "Random seed (std::mt19937_64)")->capture_default_str();
+  cmd->add_option("--motion", args->motion,
+                  "tumble (random rotations), figure8 (a smooth path: yaw 8 turns, roll\n"
+                  "120 sin u, pitch 60 sin 2u), cap (|roll|, |pitch| <= --cap-deg) or planar\n"
+                  "(yaw only)")
+      ->check(CLI::IsMember({"tumble", "figure8", "cap", "planar"}))
+      ->capture_default_str();
+  cmd->add_option("--cap-deg", o.cap_deg, "cap: largest |roll| and |pitch|, degrees")
+      ->capture_default_str();
+  cmd->add_option("--field", o.field, "Field strength F (the output's units)")
+      ->capture_default_str();
+  cmd->add_option("--dip-deg", o.dip_deg, "Inclination, degrees, positive down")
+      ->capture_default_str();
+  cmd->add_option("--noise-percent", o.noise_percent, "Magnetometer noise sigma per axis, % of F")
+      ->capture_default_str();
+  cmd->add_option("--accel-noise", o.accel_noise, "Accelerometer noise sigma per axis, m/s^2")
+      ->capture_default_str();
+  CLI::Option* hard = cmd->add_option("--hard-iron", args->hard_iron, "Hard iron b as x,y,z");
+  cmd->add_option("--offset-ratio", o.offset_ratio,
+                  "Without --hard-iron: |b| / F, in a random direction")
+      ->capture_default_str()
+      ->excludes(hard);
+  cmd->add_option("--soft-iron-ratio", o.soft_iron_ratio,
+                  "Largest axis ratio of the random SPD soft iron W (1: none)")
+      ->capture_default_str();
+  cmd->add_option("--outliers-percent", o.outliers_percent, "Percentage of outlier samples")
+      ->capture_default_str();
+  cmd->add_option("--outlier-burst", o.outlier_burst, "Consecutive samples per outlier burst")
+      ->capture_default_str();
+  cmd->add_option("--outlier-scale", o.outlier_scale,
+                  "Outlier disturbance, times F, random direction per burst")
+      ->capture_default_str();
+  cmd->callback([args, exit_code]() { *exit_code = run_simulate(*args); });
+}
+
+}  // namespace magcal::cli
