@@ -48,18 +48,11 @@ io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::V
   io::CalibrationRecord rec;
   rec.calibration = run.calibration;
   rec.method = run.method;
-  const auto res = core::residual_stats<double>(run.calibration, samples);
-  rec.quality.samples = res.samples;
-  rec.quality.rms_residual = res.rms;
-  rec.quality.rms_residual_percent = res.rms_percent;
-  rec.quality.residual_std = res.std_dev;
-  rec.quality.residual_std_percent = res.std_percent;
-  rec.quality.residual_max = res.max_abs;
-  rec.quality.iterations = run.iterations;
+  rec.quality = io::make_quality(core::residual_stats<double>(run.calibration, samples),
+                                 run.iterations, core::to_string(run.status));
   core::CoverageMap coverage;
   for (const auto& x : samples) coverage.update(run.calibration.apply(x));
   rec.quality.coverage_percent = coverage.percent();
-  rec.quality.status = core::to_string(run.status);
   rec.extra = run.extra;
   rec.extra["input"] = {{"file", display}, {"columns", {columns[0], columns[1], columns[2]}}};
   rec.extra["sensor"] = sensor == "accel" ? "accelerometer" : "magnetometer";

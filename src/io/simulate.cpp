@@ -230,15 +230,9 @@ CalibrationRecord truth_record(const Simulation& sim) {
   std::vector<Eigen::Vector3d> mags;
   mags.reserve(sim.samples.size());
   for (const SimulatedSample& s : sim.samples) mags.push_back(s.mag);
-  const auto res = core::residual_stats<double>(sim.truth, std::span<const Eigen::Vector3d>(mags));
-  rec.quality.samples = res.samples;
-  rec.quality.rms_residual = res.rms;
-  rec.quality.rms_residual_percent = res.rms_percent;
-  rec.quality.residual_std = res.std_dev;
-  rec.quality.residual_std_percent = res.std_percent;
-  rec.quality.residual_max = res.max_abs;
-  rec.quality.iterations = 0;
-  rec.quality.status = "converged";
+  rec.quality =
+      make_quality(core::residual_stats<double>(sim.truth, std::span<const Eigen::Vector3d>(mags)),
+                   0, "converged");
   nlohmann::json s = {{"motion", to_string(o.motion)},
                       {"samples", o.samples},
                       {"seed", o.seed},

@@ -34,6 +34,7 @@
 #include <utility>
 
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/residuals.hpp"
 #include "magcal/io/input_error.hpp"
 
 namespace magcal::io {
@@ -68,6 +69,21 @@ struct CalibrationQuality {
   /// Share of the 100 equal-area cells of the sphere of directions reached (core/coverage.hpp).
   std::optional<double> coverage_percent;
 };
+
+/// The residual figures of a calibration on its samples as the "quality" block.
+inline CalibrationQuality make_quality(const core::ResidualStats<double>& res, int iterations,
+                                       std::string status) {
+  CalibrationQuality q;
+  q.samples = res.samples;
+  q.rms_residual = res.rms;
+  q.rms_residual_percent = res.rms_percent;
+  q.residual_std = res.std_dev;
+  q.residual_std_percent = res.std_percent;
+  q.residual_max = res.max_abs;
+  q.iterations = iterations;
+  q.status = std::move(status);
+  return q;
+}
 
 /// Everything a calibration file holds.
 struct CalibrationRecord {
