@@ -44,14 +44,12 @@ struct FitArgs {
 io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
                                   const std::array<std::string, 3>& columns,
                                   const std::string& display, const io::AxisRemap& axes,
-                                  const std::string& sensor) {
+                                  const std::string& sensor, const core::CoverageMap& coverage) {
   io::CalibrationRecord rec;
   rec.calibration = run.calibration;
   rec.method = run.method;
   rec.quality = io::make_quality(core::residual_stats<double>(run.calibration, samples),
                                  run.iterations, core::to_string(run.status));
-  core::CoverageMap coverage;
-  for (const auto& x : samples) coverage.update(run.calibration.apply(x));
   rec.quality.coverage_percent = coverage.percent();
   rec.extra = run.extra;
   rec.extra["input"] = {{"file", display}, {"columns", {columns[0], columns[1], columns[2]}}};
@@ -70,7 +68,7 @@ std::string matrix_rows(const Eigen::Matrix3d& w, const char* indent) {
 }
 
 void print_text(const io::CalibrationRecord& rec, const MethodRun& run,
-                std::span<const Eigen::Vector3d> samples) {
+                const core::CoverageMap& coverage) {
   const auto& c = rec.calibration;
   const auto& q = rec.quality;
   fmt::print("method          {}\n", rec.method);
@@ -87,8 +85,6 @@ void print_text(const io::CalibrationRecord& rec, const MethodRun& run,
              q.rms_residual, q.rms_residual_percent, q.residual_std, q.residual_std_percent,
              q.residual_max);
   if (q.coverage_percent) {
-    core::CoverageMap coverage;
-    for (const auto& x : samples) coverage.update(c.apply(x));
     fmt::print(
         "coverage        {:.0f} % of the sphere of directions ({} of 100 equal-area cells)\n",
         *q.coverage_percent, coverage.covered_cells());
@@ -300,19 +296,18 @@ int run_fit(FitArgs a) {
       print_compare(span, a);
       return kExitOk;
     }
-    FitSettings settings = a.settings;
-    if (a.sensor == "accel" && !settings.field_strength) {
-      // |a| = g. Without --field-strength: standard gravity, or 1 when the data are in g.
-      const MethodRun probe = run_method(a.method, span, settings);
-      const bool in_g = core::usable(probe.status) && probe.calibration.field_strength > 0.5 &&
-                        probe.calibration.field_strength < 2.0;
-      settings.field_strength = in_g ? 1.0 : 9.80665;
+    MethodRun run = run_method(a.method, span, a.settings);
+    if (a.sensor == "accel" && !a.settings.field_strength && core::usable(run.status)) {
+      // |a| = g. Without --field-strength: standard gravity, or 1 when the data are in g, judged
+      // from the fit's own scale.
+      const bool in_g = run.fitted_field_strength > 0.5 && run.fitted_field_strength < 2.0;
+      const double g = in_g ? 1.0 : 9.80665;
+      run.calibration = run.calibration.rescaled_to(g);
       if (!a.quiet)
-        fmt::print(
-            stderr, "magcal fit: accelerometer: |a| = {} ({}); --field-strength G to change\n",
-            *settings.field_strength, in_g ? "the data are in g" : "standard gravity, m/s^2");
+        fmt::print(stderr,
+                   "magcal fit: accelerometer: |a| = {} ({}); --field-strength G to change\n", g,
+                   in_g ? "the data are in g" : "standard gravity, m/s^2");
     }
-    const MethodRun run = run_method(a.method, span, settings);
     if (!core::usable(run.status)) {
       fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", core::to_string(run.status), display,
                  refusal_reason(run, samples.size()));
@@ -339,7 +334,10 @@ int run_fit(FitArgs a) {
                    "scaled so that the output is\n",
                    a.units, run.fitted_field_strength, *model_field);
     }
-    io::CalibrationRecord rec = make_record(run, span, columns, display, ro.axes, a.sensor);
+    core::CoverageMap coverage;
+    for (const auto& x : span) coverage.update(run.calibration.apply(x));
+    io::CalibrationRecord rec =
+        make_record(run, span, columns, display, ro.axes, a.sensor, coverage);
     if (a.align && !add_alignment(&rec, span, accel, !a.quiet)) return kExitRefused;
     if (!a.output.empty()) {
       try {
@@ -352,7 +350,7 @@ int run_fit(FitArgs a) {
     if (a.json) {
       fmt::print("{}\n", io::to_json_string(rec));
     } else {
-      print_text(rec, run, span);
+      print_text(rec, run, coverage);
       if (!a.output.empty()) fmt::print("written to      {}\n", a.output);
     }
   } catch (const std::invalid_argument& e) {

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <string>
 
+#include "magcal/core/alignment.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
 #include "magcal/core/heading.hpp"
 #include "magcal/core/ml_fit.hpp"
@@ -102,50 +103,87 @@ std::vector<Row> read_rows() {
   return rows;
 }
 
-TEST(BroadTrial01, QuasiStaticHeadingWithinThreeDegreesOfTheTruth) {
-  const std::vector<Row> rows = read_rows();
-  ASSERT_EQ(rows.size(), 11388u);
-  std::vector<Eigen::Vector3d> mag;
-  for (const auto& r : rows) mag.emplace_back(r.mag[0], r.mag[1], r.mag[2]);
-  magcal::core::MlFitOptions<double> o;
-  const auto fit = magcal::core::fit_ml<double>(std::span<const Eigen::Vector3d>(mag), o);
-  ASSERT_EQ(fit.status, magcal::core::FitStatus::kConverged);
+// RMS heading error against the truth after removing one constant offset (the circular mean:
+// the truth's north is not exactly magnetic north). `alignment` maps the calibrated magnetometer
+// into the accelerometer frame (identity: none). Quasi-static rows as the issue defines them:
+// |a| within 0.3 m/s^2 of g, gyro below 0.3 rad/s, |pitch| < 60 deg.
+struct HeadingError {
+  std::size_t rows = 0;
+  double rms_deg = 0, offset_deg = 0;
+};
+
+HeadingError heading_error(const std::vector<Row>& rows,
+                           const magcal::core::Calibration<double>& cal,
+                           const Eigen::Matrix3d& alignment, bool quasi_static) {
   // Sensor axes: x right, y forward, z up (ENU-like); NED body: x = y, y = x, z = -z.
-  const auto enu_to_ned = [](const double* v) { return Eigen::Vector3d(v[1], v[0], -v[2]); };
+  const auto enu_to_ned = [](const Eigen::Vector3d& v) {
+    return Eigen::Vector3d(v.y(), v.x(), -v.z());
+  };
   double sum_sin = 0, sum_cos = 0;
   std::vector<double> errors;
   for (const auto& r : rows) {
     const double w = r.q[0], x = r.q[1], y = r.q[2], z = r.q[3];
     if (!std::isfinite(w + x + y + z)) continue;
-    const double acc = std::sqrt(r.acc[0] * r.acc[0] + r.acc[1] * r.acc[1] + r.acc[2] * r.acc[2]);
-    const double gyro =
-        std::sqrt(r.gyro[0] * r.gyro[0] + r.gyro[1] * r.gyro[1] + r.gyro[2] * r.gyro[2]);
+    const Eigen::Vector3d acc(r.acc[0], r.acc[1], r.acc[2]), gyro(r.gyro[0], r.gyro[1], r.gyro[2]);
     const Eigen::Vector3d m_cal =
-        fit.calibration.apply(Eigen::Vector3d(r.mag[0], r.mag[1], r.mag[2]));
-    const double m_enu[3] = {m_cal.x(), m_cal.y(), m_cal.z()};
+        alignment * cal.apply(Eigen::Vector3d(r.mag[0], r.mag[1], r.mag[2]));
     const auto h =
-        magcal::core::tilt_compensated_heading<double>(enu_to_ned(m_enu), enu_to_ned(r.acc));
-    // Quasi-static rows, as the issue defines them.
-    if (std::fabs(acc - 9.81) > 0.3 || gyro > 0.3 || std::fabs(h.attitude.pitch_deg) >= 60)
+        magcal::core::tilt_compensated_heading<double>(enu_to_ned(m_cal), enu_to_ned(acc));
+    if (!h.reliable) continue;
+    if (quasi_static && (std::fabs(acc.norm() - 9.81) > 0.3 || gyro.norm() > 0.3 ||
+                         std::fabs(h.attitude.pitch_deg) >= 60))
       continue;
     // Truth: the body's forward axis (sensor y) rotated into east-north-up, clockwise from north.
     const double fx = 2 * (x * y - w * z), fy = 1 - 2 * (x * x + z * z);
-    const double truth = std::atan2(fx, fy) * 180.0 / M_PI;
-    const double e = std::remainder(h.heading_deg - truth, 360.0);
+    if (std::hypot(fx, fy) < 0.3) continue;  // forward axis near vertical: no truth heading
+    const double e = std::remainder(h.heading_deg - std::atan2(fx, fy) * 180.0 / M_PI, 360.0);
     errors.push_back(e);
     sum_sin += std::sin(e * M_PI / 180.0);
     sum_cos += std::cos(e * M_PI / 180.0);
   }
-  EXPECT_GT(errors.size(), 4000u);
-  const double offset = std::atan2(sum_sin, sum_cos) * 180.0 / M_PI;  // north vs magnetic north
+  HeadingError out;
+  out.rows = errors.size();
+  out.offset_deg = std::atan2(sum_sin, sum_cos) * 180.0 / M_PI;
   double sq = 0;
-  for (double e : errors) sq += std::pow(std::remainder(e - offset, 360.0), 2);
-  const double rms = std::sqrt(sq / static_cast<double>(errors.size()));
-  RecordProperty("quasi_static_rows", static_cast<int>(errors.size()));
-  RecordProperty("rms_deg", std::to_string(rms));
-  RecordProperty("offset_deg", std::to_string(offset));
-  EXPECT_LE(rms, 3.0);
-  EXPECT_LT(std::fabs(offset), 5.0);
+  for (double e : errors) sq += std::pow(std::remainder(e - out.offset_deg, 360.0), 2);
+  out.rms_deg = std::sqrt(sq / static_cast<double>(std::max<std::size_t>(errors.size(), 1)));
+  return out;
+}
+
+TEST(BroadTrial01, QuasiStaticHeadingWithinThreeDegreesOfTheTruth) {
+  const std::vector<Row> rows = read_rows();
+  ASSERT_EQ(rows.size(), 11388u);
+  std::vector<Eigen::Vector3d> mag, mag_cal, acc;
+  for (const auto& r : rows) mag.emplace_back(r.mag[0], r.mag[1], r.mag[2]);
+  magcal::core::MlFitOptions<double> o;
+  const auto fit = magcal::core::fit_ml<double>(std::span<const Eigen::Vector3d>(mag), o);
+  ASSERT_EQ(fit.status, magcal::core::FitStatus::kConverged);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    mag_cal.push_back(fit.calibration.apply(mag[i]));
+    acc.emplace_back(rows[i].acc[0], rows[i].acc[1], rows[i].acc[2]);
+  }
+  const auto aligned = magcal::core::fit_alignment(mag_cal, acc);
+  ASSERT_TRUE(magcal::core::usable(aligned.status));
+
+  const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
+  const HeadingError quasi = heading_error(rows, fit.calibration, identity, true);
+  const HeadingError all = heading_error(rows, fit.calibration, identity, false);
+  const HeadingError quasi_aligned =
+      heading_error(rows, fit.calibration, aligned.r_accel_mag, true);
+  const HeadingError all_aligned = heading_error(rows, fit.calibration, aligned.r_accel_mag, false);
+  // The figures of docs/accuracy.md.
+  RecordProperty("quasi_static_rows", static_cast<int>(quasi.rows));
+  RecordProperty("quasi_static_rms_deg", std::to_string(quasi.rms_deg));
+  RecordProperty("offset_deg", std::to_string(quasi.offset_deg));
+  RecordProperty("all_rows", static_cast<int>(all.rows));
+  RecordProperty("all_rms_deg", std::to_string(all.rms_deg));
+  RecordProperty("quasi_static_aligned_rms_deg", std::to_string(quasi_aligned.rms_deg));
+  RecordProperty("all_aligned_rms_deg", std::to_string(all_aligned.rms_deg));
+  RecordProperty("dip_std_deg", std::to_string(aligned.dip_std_deg));
+  RecordProperty("dip_std_unaligned_deg", std::to_string(aligned.dip_std_identity_deg));
+  EXPECT_GT(quasi.rows, 4000u);
+  EXPECT_LE(quasi.rms_deg, 3.0);
+  EXPECT_LT(std::fabs(quasi.offset_deg), 5.0);
 }
 
 }  // namespace broad

@@ -70,28 +70,34 @@ Attitude attitude_from_accel(const Vector3<Scalar>& f_body) {
   return a;
 }
 
+namespace detail {
+/// Heading and dip from the field in the level frame (X_h north-ish, Y_h east-ish, Z_h down);
+/// `reliable` false when the horizontal field is below 1e-6 of |m|.
+inline Heading from_level_field(double xh, double yh, double zh) {
+  constexpr double kRadToDeg = 57.29577951308232;
+  const double horizontal = std::sqrt(xh * xh + yh * yh);
+  Heading h;
+  h.heading_deg = wrap_360(std::atan2(-yh, xh) * kRadToDeg);
+  h.dip_deg = std::atan2(zh, horizontal) * kRadToDeg;
+  h.reliable = horizontal > 1e-6 * std::sqrt(xh * xh + yh * yh + zh * zh);
+  return h;
+}
+}  // namespace detail
+
 /// Seed eq. 1 corrected: the device is assumed level. `m_body` calibrated, NED body frame.
 template <typename Scalar>
 Heading level_heading(const Vector3<Scalar>& m_body) {
-  constexpr double kRadToDeg = 57.29577951308232;
-  const double mx = static_cast<double>(m_body.x()), my = static_cast<double>(m_body.y()),
-               mz = static_cast<double>(m_body.z());
-  Heading h;
-  const double horizontal = std::sqrt(mx * mx + my * my);
-  h.heading_deg = wrap_360(std::atan2(-my, mx) * kRadToDeg);
-  h.dip_deg = std::atan2(mz, horizontal) * kRadToDeg;
-  h.reliable = horizontal > 1e-6 * std::sqrt(mx * mx + my * my + mz * mz);
-  return h;
+  return detail::from_level_field(static_cast<double>(m_body.x()), static_cast<double>(m_body.y()),
+                                  static_cast<double>(m_body.z()));
 }
 
 /// Tilt-compensated heading from a calibrated field and specific force, both in the NED body frame.
 template <typename Scalar>
 Heading tilt_compensated_heading(const Vector3<Scalar>& m_body, const Vector3<Scalar>& f_body,
                                  TiltMethod method = TiltMethod::kStandard) {
-  constexpr double kRadToDeg = 57.29577951308232, kDegToRad = 1.0 / kRadToDeg;
-  Heading h;
-  h.attitude = attitude_from_accel(f_body);
-  const double phi = h.attitude.roll_deg * kDegToRad, theta = h.attitude.pitch_deg * kDegToRad;
+  constexpr double kDegToRad = 1.0 / 57.29577951308232;
+  const Attitude attitude = attitude_from_accel(f_body);
+  const double phi = attitude.roll_deg * kDegToRad, theta = attitude.pitch_deg * kDegToRad;
   const double mx = static_cast<double>(m_body.x()), my = static_cast<double>(m_body.y()),
                mz = static_cast<double>(m_body.z());
   const double sp = std::sin(phi), cp = std::cos(phi), st = std::sin(theta), ct = std::cos(theta);
@@ -108,11 +114,9 @@ Heading tilt_compensated_heading(const Vector3<Scalar>& m_body, const Vector3<Sc
     yh = my * cp - z1 * sp;
     zh = my * sp + z1 * cp;
   }
-  const double horizontal = std::sqrt(xh * xh + yh * yh);
-  h.heading_deg = wrap_360(std::atan2(-yh, xh) * kRadToDeg);
-  h.dip_deg = std::atan2(zh, horizontal) * kRadToDeg;
-  h.reliable = std::fabs(h.attitude.pitch_deg) <= kMaxReliablePitchDeg &&
-               horizontal > 1e-6 * std::sqrt(mx * mx + my * my + mz * mz);
+  Heading h = detail::from_level_field(xh, yh, zh);  // |(xh, yh, zh)| = |m|: a rotation
+  h.attitude = attitude;
+  h.reliable = h.reliable && std::fabs(attitude.pitch_deg) <= kMaxReliablePitchDeg;
   return h;
 }
 
