@@ -21,17 +21,21 @@ struct SimulateArgs {
   std::string output, truth;
   io::SimulationOptions options;
   std::string motion = "tumble";
-  std::string hard_iron;
+  std::string hard_iron, soft_iron;
+  int decimals = -1;
 };
 
-Eigen::Vector3d parse_vector(const std::string& text, const char* option) {
-  Eigen::Vector3d v;
+// `count` comma-separated numbers; `shape` names them in the message ("x,y,z").
+Eigen::VectorXd parse_numbers(const std::string& text, int count, const char* option,
+                              const char* shape) {
+  Eigen::VectorXd v(count);
   std::size_t pos = 0;
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < count; ++i) {
     const std::size_t end = text.find(',', pos);
-    if ((i < 2) != (end != std::string::npos))
-      throw std::invalid_argument(fmt::format("{} expects x,y,z, not '{}'", option, text));
-    const std::string item = text.substr(pos, i < 2 ? end - pos : std::string::npos);
+    if ((i < count - 1) != (end != std::string::npos))
+      throw std::invalid_argument(
+          fmt::format("{} expects {} numbers {}, not '{}'", option, count, shape, text));
+    const std::string item = text.substr(pos, i < count - 1 ? end - pos : std::string::npos);
     std::size_t used = 0;
     try {
       v[i] = std::stod(item, &used);
@@ -40,7 +44,7 @@ Eigen::Vector3d parse_vector(const std::string& text, const char* option) {
     }
     if (used == 0 || used != item.size())
       throw std::invalid_argument(
-          fmt::format("{} expects three numbers x,y,z, not '{}'", option, text));
+          fmt::format("{} expects {} numbers {}, not '{}'", option, count, shape, text));
     pos = end + 1;
   }
   return v;
@@ -50,7 +54,13 @@ int run_simulate(SimulateArgs a) {
   io::Simulation sim;
   try {
     a.options.motion = io::parse_motion(a.motion);
-    if (!a.hard_iron.empty()) a.options.hard_iron = parse_vector(a.hard_iron, "--hard-iron");
+    if (!a.hard_iron.empty())
+      a.options.hard_iron = Eigen::Vector3d(parse_numbers(a.hard_iron, 3, "--hard-iron", "x,y,z"));
+    if (!a.soft_iron.empty()) {
+      const Eigen::VectorXd w = parse_numbers(a.soft_iron, 9, "--soft-iron", "(row-major 3x3)");
+      a.options.soft_iron =
+          Eigen::Matrix3d(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data()));
+    }
     sim = io::simulate(a.options);
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal simulate: error: {}\n", e.what());
@@ -58,7 +68,7 @@ int run_simulate(SimulateArgs a) {
   }
   try {
     io::AtomicFileWriter file(a.output);
-    io::write_csv(file.stream(), sim);
+    io::write_csv(file.stream(), sim, a.decimals);
     if (!a.truth.empty()) {
       // Both outputs or neither: the truth is written before the recording is committed.
       io::write_file_atomically(a.truth, io::to_json_string(io::truth_record(sim)));
@@ -108,9 +118,13 @@ void add_simulate_command(CLI::App& app, int* exit_code) {
                   "Without --hard-iron: |b| / F, in a random direction")
       ->capture_default_str()
       ->excludes(hard);
+  CLI::Option* soft = cmd->add_option(
+      "--soft-iron", args->soft_iron,
+      "Soft iron W as 9 numbers, row-major, symmetric positive definite (scaled to det 1)");
   cmd->add_option("--soft-iron-ratio", o.soft_iron_ratio,
-                  "Largest axis ratio of the random SPD soft iron W (1: none)")
-      ->capture_default_str();
+                  "Without --soft-iron: largest axis ratio of the random SPD W (1: none)")
+      ->capture_default_str()
+      ->excludes(soft);
   cmd->add_option("--outliers-percent", o.outliers_percent, "Percentage of outlier samples")
       ->capture_default_str();
   cmd->add_option("--outlier-burst", o.outlier_burst, "Consecutive samples per outlier burst")
@@ -118,6 +132,10 @@ void add_simulate_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--outlier-scale", o.outlier_scale,
                   "Outlier disturbance, times F, random direction per burst")
       ->capture_default_str();
+  cmd->add_option("--decimals", args->decimals,
+                  "Print numbers with this many decimals (default: the shortest form that reads\n"
+                  "back to the identical double)")
+      ->check(CLI::Range(0, 17));
   cmd->callback([args, exit_code]() { *exit_code = run_simulate(*args); });
 }
 

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -50,6 +51,13 @@ void check(const SimulationOptions& o) {
           fmt::format("--soft-iron-ratio must be within [1, 1000], not {}", o.soft_iron_ratio));
   require(std::isfinite(o.outliers_percent) && o.outliers_percent >= 0 && o.outliers_percent <= 100,
           fmt::format("--outliers-percent must be within [0, 100], not {}", o.outliers_percent));
+  if (o.soft_iron) {
+    const Eigen::Matrix3d& w = *o.soft_iron;
+    require(w.allFinite(), "--soft-iron must be nine finite numbers");
+    require((w - w.transpose()).norm() <= 1e-9 * w.norm(), "--soft-iron must be symmetric");
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(w).eigenvalues();
+    require(ev.minCoeff() > 1e-9 * ev.maxCoeff(), "--soft-iron must be positive definite");
+  }
   require(o.outlier_burst >= 1, "--outlier-burst must be at least 1");
   require(std::isfinite(o.outlier_scale) && o.outlier_scale >= 0,
           fmt::format("--outlier-scale must be >= 0, not {}", o.outlier_scale));
@@ -77,10 +85,19 @@ Eigen::Matrix3d attitude(const SimulationOptions& o, std::size_t i, SimulationRn
   return Eigen::Matrix3d::Identity();
 }
 
-void format_row(fmt::memory_buffer& buf, const SimulatedSample& s) {
-  fmt::format_to(std::back_inserter(buf), "{},{},{},{},{},{},{},{},{},{}\n", s.mag.x(), s.mag.y(),
-                 s.mag.z(), s.accel.x(), s.accel.y(), s.accel.z(), s.heading_deg, s.pitch_deg,
-                 s.roll_deg, s.outlier ? 1 : 0);
+// decimals < 0: the shortest form that reads back to the identical double; else fixed decimals.
+void format_row(fmt::memory_buffer& buf, const SimulatedSample& s, int decimals) {
+  if (decimals < 0) {
+    fmt::format_to(std::back_inserter(buf), "{},{},{},{},{},{},{},{},{},{}\n", s.mag.x(), s.mag.y(),
+                   s.mag.z(), s.accel.x(), s.accel.y(), s.accel.z(), s.heading_deg, s.pitch_deg,
+                   s.roll_deg, s.outlier ? 1 : 0);
+    return;
+  }
+  fmt::format_to(std::back_inserter(buf),
+                 "{:.{}f},{:.{}f},{:.{}f},{:.{}f},{:.{}f},{:.{}f},{:.{}f},{:.{}f},{:.{}f},{}\n",
+                 s.mag.x(), decimals, s.mag.y(), decimals, s.mag.z(), decimals, s.accel.x(),
+                 decimals, s.accel.y(), decimals, s.accel.z(), decimals, s.heading_deg, decimals,
+                 s.pitch_deg, decimals, s.roll_deg, decimals, s.outlier ? 1 : 0);
 }
 
 constexpr const char* kHeader = "mx,my,mz,ax,ay,az,heading_deg,pitch_deg,roll_deg,outlier\n";
@@ -144,9 +161,19 @@ Simulation simulate(const SimulationOptions& options) {
   Simulation sim;
   sim.options = o;
 
-  // W = Q diag(e) Q^T, det 1; the largest eigenvalue ratio is exactly soft_iron_ratio.
-  const Eigen::Matrix3d q = rng.rotation();
-  Eigen::Vector3d e(1.0, o.soft_iron_ratio, rng.uniform(1.0, o.soft_iron_ratio));
+  // W = Q diag(e) Q^T, det 1; the largest eigenvalue ratio is exactly soft_iron_ratio. A given W
+  // is decomposed the same way, so that W^-1 comes from the same eigenvectors.
+  Eigen::Matrix3d q;
+  Eigen::Vector3d e;
+  if (o.soft_iron) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(
+        0.5 * (*o.soft_iron + o.soft_iron->transpose()));
+    q = eig.eigenvectors();
+    e = eig.eigenvalues();
+  } else {
+    q = rng.rotation();
+    e = Eigen::Vector3d(1.0, o.soft_iron_ratio, rng.uniform(1.0, o.soft_iron_ratio));
+  }
   e /= std::cbrt(e.prod());
   Eigen::Matrix3d w = q * e.asDiagonal() * q.transpose();
   w = (0.5 * (w + w.transpose())).eval();
@@ -205,19 +232,19 @@ Simulation simulate(const SimulationOptions& options) {
   return sim;
 }
 
-std::string to_csv(const Simulation& sim) {
+std::string to_csv(const Simulation& sim, int decimals) {
   fmt::memory_buffer buf;
   fmt::format_to(std::back_inserter(buf), "{}", kHeader);
-  for (const SimulatedSample& s : sim.samples) format_row(buf, s);
+  for (const SimulatedSample& s : sim.samples) format_row(buf, s, decimals);
   return fmt::to_string(buf);
 }
 
-void write_csv(std::FILE* out, const Simulation& sim) {
+void write_csv(std::FILE* out, const Simulation& sim, int decimals) {
   std::fputs(kHeader, out);
   fmt::memory_buffer buf;
   for (const SimulatedSample& s : sim.samples) {
     buf.clear();
-    format_row(buf, s);
+    format_row(buf, s, decimals);
     std::fwrite(buf.data(), 1, buf.size(), out);
   }
 }
@@ -240,12 +267,19 @@ CalibrationRecord truth_record(const Simulation& sim) {
                       {"dip_deg", o.dip_deg},
                       {"noise_percent", o.noise_percent},
                       {"accel_noise", o.accel_noise},
-                      {"soft_iron_ratio", o.soft_iron_ratio},
                       {"outliers_percent", o.outliers_percent},
                       {"outlier_burst", o.outlier_burst},
                       {"outlier_scale", o.outlier_scale},
                       {"outliers", sim.outliers}};
   if (o.motion == Motion::kCap) s["cap_deg"] = o.cap_deg;
+  if (o.soft_iron) {
+    nlohmann::json rows = nlohmann::json::array();
+    for (int i = 0; i < 3; ++i)
+      rows.push_back({(*o.soft_iron)(i, 0), (*o.soft_iron)(i, 1), (*o.soft_iron)(i, 2)});
+    s["soft_iron"] = std::move(rows);
+  } else {
+    s["soft_iron_ratio"] = o.soft_iron_ratio;
+  }
   if (o.hard_iron)
     s["hard_iron"] = {o.hard_iron->x(), o.hard_iron->y(), o.hard_iron->z()};
   else

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "../support/synthetic.hpp"
+#include "magcal/core/crb.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/residuals.hpp"
 
@@ -42,40 +43,15 @@ TEST(MlFit, RecoversNoiseFreeDistortionsForEveryCoveringModel) {
   }
 }
 
-// Residuals r_i(theta) = |W (x_i - b)| - 1 with theta = [b, w00 w11 w22 w12 w02 w01]: the
-// parametrisation of the estimator, written out independently of the library.
-Eigen::VectorXd residuals(const Samples& s, const Eigen::Matrix<double, 9, 1>& th) {
-  Eigen::Matrix3d w;
-  w << th(3), th(8), th(7), th(8), th(4), th(6), th(7), th(6), th(5);
-  Eigen::VectorXd r(s.size());
-  for (std::size_t i = 0; i < s.size(); ++i) r(i) = (w * (s[i] - th.head<3>())).norm() - 1.0;
-  return r;
-}
-
-// Cramer-Rao bound for b at the truth, for isotropic raw noise sigma: the inverse Fisher
-// information (J^T diag(1 / var_i) J)^-1 with J differentiated numerically and var_i =
-// sigma^2 |W u_i|^2, the variance of r_i to first order (W u_i is the gradient of |W (x - b)| in
-// x).
+// Cramer-Rao bound for b at the truth, for isotropic raw noise sigma: core/crb.hpp (checked
+// against a numerically differentiated Fisher information and closed forms in test_crb.cpp).
 Eigen::Matrix3d hard_iron_covariance(const Calibration<double>& truth, const Samples& clean,
                                      double sigma) {
-  Eigen::Matrix<double, 9, 1> th;
-  const Eigen::Matrix3d w = truth.soft_iron / truth.field_strength;
-  th << truth.hard_iron, w(0, 0), w(1, 1), w(2, 2), w(1, 2), w(0, 2), w(0, 1);
-  Eigen::MatrixXd j(clean.size(), 9);
-  for (int k = 0; k < 9; ++k) {
-    const double h = 1e-6 * std::max(1.0, std::abs(th(k)));
-    Eigen::Matrix<double, 9, 1> tp = th, tm = th;
-    tp(k) += h;
-    tm(k) -= h;
-    j.col(k) = (residuals(clean, tp) - residuals(clean, tm)) / (2 * h);
-  }
-  Eigen::VectorXd var(clean.size());
-  for (std::size_t i = 0; i < clean.size(); ++i) {
-    const Eigen::Vector3d y = w * (clean[i] - truth.hard_iron);
-    var(i) = sigma * sigma * (w * y.normalized()).squaredNorm();
-  }
-  const Eigen::MatrixXd fisher = j.transpose() * var.cwiseInverse().asDiagonal() * j;
-  return fisher.inverse().topLeftCorner<3, 3>();
+  core::FisherAccumulator<double> fisher(truth, ModelKind::kFull, sigma);
+  for (const auto& x : clean) fisher.update_raw(x);
+  const auto bound = fisher.result();
+  EXPECT_EQ(bound.status, core::FitStatus::kConverged);
+  return bound.hard_iron_covariance;
 }
 
 TEST(MlFit, NoisyHardIronErrorMatchesItsStatisticalExpectation) {

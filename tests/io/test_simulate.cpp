@@ -36,6 +36,26 @@ TEST(Simulate, SameSeedIsByteIdenticalAndAnotherSeedDiffers) {
   EXPECT_NE(a, magcal::io::to_csv(simulate(o)));
 }
 
+TEST(Simulate, FixedDecimalsRoundEveryNumber) {
+  SimulationOptions o;
+  o.samples = 3;
+  const auto sim = simulate(o);
+  const std::string csv = magcal::io::to_csv(sim, 2);
+  const std::size_t begin = csv.find('\n') + 1;
+  std::string row = csv.substr(begin, csv.find('\n', begin) - begin) + ",";
+  const auto& s = sim.samples[0];
+  const double truth[9] = {s.mag.x(),   s.mag.y(),     s.mag.z(),   s.accel.x(), s.accel.y(),
+                           s.accel.z(), s.heading_deg, s.pitch_deg, s.roll_deg};
+  for (int k = 0; k < 9; ++k) {
+    const std::string item = row.substr(0, row.find(','));
+    row.erase(0, item.size() + 1);
+    ASSERT_NE(item.find('.'), std::string::npos) << item;
+    EXPECT_EQ(item.size() - item.find('.'), 3u) << item;  // two decimals
+    EXPECT_LE(std::fabs(std::stod(item) - truth[k]), 0.005 + 1e-12) << item;
+  }
+  EXPECT_EQ(row, "0,");
+}
+
 TEST(Simulate, RngIsTheStandardEngineWithOwnDeviates) {
   // mt19937_64's 10000th output is fixed by the standard; uniform() is its top 53 bits.
   magcal::io::SimulationRng rng(5489u);
@@ -77,6 +97,27 @@ TEST(Simulate, GivenHardIronIsUsed) {
   const auto sim = simulate(o);
   EXPECT_EQ(sim.truth.hard_iron, *o.hard_iron);
   EXPECT_EQ(magcal::io::truth_record(sim).extra["simulation"]["hard_iron"][1].get<double>(), -20);
+}
+
+TEST(Simulate, GivenSoftIronIsUsedAtUnitDeterminant) {
+  // W = 2 * [[1.2, 0.1, 0], [0.1, 0.9, 0.05], [0, 0.05, 1.0]]: the truth is W / cbrt(det W), and
+  // every noise-free sample satisfies |W (x - b)| = F with the given W's shape.
+  Eigen::Matrix3d w;
+  w << 1.2, 0.1, 0.0, 0.1, 0.9, 0.05, 0.0, 0.05, 1.0;
+  w *= 2.0;
+  SimulationOptions o = noise_free(Motion::kTumble);
+  o.soft_iron = w;
+  const auto sim = simulate(o);
+  const Eigen::Matrix3d expected = w / std::cbrt(w.determinant());
+  EXPECT_LT((sim.truth.soft_iron - expected).norm(), 1e-12);
+  for (const auto& s : sim.samples)
+    EXPECT_NEAR((expected * (s.mag - sim.truth.hard_iron)).norm(), 50.0, 1e-9);
+  EXPECT_EQ(magcal::io::truth_record(sim).extra["simulation"]["soft_iron"][0][1].get<double>(),
+            0.2);
+  (*o.soft_iron)(0, 1) = 0.5;  // not symmetric
+  EXPECT_THROW(simulate(o), std::invalid_argument);
+  o.soft_iron = -w;  // not positive definite
+  EXPECT_THROW(simulate(o), std::invalid_argument);
 }
 
 TEST(Simulate, CapKeepsPitchAndRollWithinTheCap) {

@@ -12,8 +12,9 @@
 // so the truth calibration is m_cal = W (m_raw - b) with |m_cal| = F on noise-free data. W is
 // symmetric positive definite with det(W) = 1: W = Q diag(e) Q^T / cbrt(e0 e1 e2), Q a uniformly
 // random rotation and the eigenvalues e = (1, soft_iron_ratio, u) with u uniform in
-// [1, soft_iron_ratio], so that the largest axis ratio of W is exactly soft_iron_ratio.
-// The hard iron b is given, or offset_ratio * F in a uniformly random direction.
+// [1, soft_iron_ratio], so that the largest axis ratio of W is exactly soft_iron_ratio; or W is
+// given (soft_iron: symmetric positive definite, scaled here to det(W) = 1, since F sets the
+// scale). The hard iron b is given, or offset_ratio * F in a uniformly random direction.
 //
 // Motions (the attitude of sample i of N):
 //   kTumble  uniformly random rotations (a normalised quaternion of four normal deviates);
@@ -37,8 +38,9 @@
 // deviates by Box-Muller; std::*_distribution is never used, since its output differs between
 // standard libraries. The same options therefore give the same samples with any compiler and
 // standard library, up to the last-bit rounding of the C library's sin, cos, log and sqrt (equal on
-// the same C library; sqrt is always exact). The draws are made in a fixed order: W, b, then per
-// sample the attitude, the magnetometer noise and the accelerometer noise, then the outliers.
+// the same C library; sqrt is always exact). The draws are made in a fixed order: W (unless
+// given), b (unless given), then per sample the attitude (none for kFigure8), the magnetometer
+// noise and the accelerometer noise, then the outliers.
 #pragma once
 
 #include <Eigen/Core>
@@ -96,9 +98,11 @@ struct SimulationOptions {
   std::optional<Eigen::Vector3d> hard_iron;  ///< b; if unset, offset_ratio * F, random direction
   double offset_ratio = 3;                   ///< |b| / F when hard_iron is unset; >= 0
   double soft_iron_ratio = 1.5;              ///< largest axis ratio of W; >= 1
-  double outliers_percent = 0;               ///< [0, 100]
-  std::size_t outlier_burst = 20;            ///< samples per burst; >= 1
-  double outlier_scale = 5;                  ///< |disturbance| / F; >= 0
+  /// W itself (symmetric positive definite; scaled to det 1); if set, soft_iron_ratio is unused.
+  std::optional<Eigen::Matrix3d> soft_iron;
+  double outliers_percent = 0;     ///< [0, 100]
+  std::size_t outlier_burst = 20;  ///< samples per burst; >= 1
+  double outlier_scale = 5;        ///< |disturbance| / F; >= 0
 };
 
 struct SimulatedSample {
@@ -118,11 +122,12 @@ struct Simulation {
 /// Generates a recording. Throws std::invalid_argument, naming the option, if one is out of range.
 Simulation simulate(const SimulationOptions& options);
 
-/// CSV header and rows: mx,my,mz,ax,ay,az,heading_deg,pitch_deg,roll_deg,outlier (numbers in the
-/// shortest form that reads back to the identical double; outlier is 0 or 1).
-std::string to_csv(const Simulation& sim);
-/// Writes to_csv(sim) to `out`, row by row. Errors show in ferror(out).
-void write_csv(std::FILE* out, const Simulation& sim);
+/// CSV header and rows: mx,my,mz,ax,ay,az,heading_deg,pitch_deg,roll_deg,outlier (outlier is 0 or
+/// 1). decimals < 0: numbers in the shortest form that reads back to the identical double; else
+/// fixed-point with that many decimals (as a sensor's driver would print them).
+std::string to_csv(const Simulation& sim, int decimals = -1);
+/// Writes to_csv(sim, decimals) to `out`, row by row. Errors show in ferror(out).
+void write_csv(std::FILE* out, const Simulation& sim, int decimals = -1);
 
 /// The truth as a calibration record: method "truth", model "full", quality from the samples
 /// (outliers included), and extra key "simulation" with the options and the outlier count.

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Regenerates the generated sections of docs/accuracy.md: builds magcal and bench/accuracy in
+# BUILD_DIR (default build/), then runs every method on simulated recordings (against the truth
+# and the Cramer-Rao bound) and on the real recordings of data/ and tests/data/.
+# Usage: scripts/accuracy.sh [SEEDS]     (default 50; a few minutes on 2 cores)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${BUILD_DIR:-build}
+seeds=${1:-50}
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DMAGCAL_BUILD_BENCH=ON
+fi
+cmake --build "$build" -j"$(nproc)" --target magcal accuracy
+"$build/bench/accuracy" --root . --magcal "$build/magcal" --seeds "$seeds" --out docs/accuracy.md
