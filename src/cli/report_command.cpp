@@ -1,0 +1,341 @@
+// magcal report: one self-contained HTML page with the calibration and its plots.
+#include "report_command.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "commands.hpp"
+#include "input_options.hpp"
+#include "load_samples.hpp"
+#include "magcal/core/coverage.hpp"
+#include "magcal/core/heading.hpp"
+#include "magcal/core/residuals.hpp"
+#include "magcal/io/input_error.hpp"
+#include "methods.hpp"
+#include "quality.hpp"
+
+namespace magcal::cli {
+
+io::ReportInput report_input_from_record(const io::CalibrationRecord& record,
+                                         std::span<const Eigen::Vector3d> samples,
+                                         const std::string& display_name) {
+  io::ReportInput in;
+  in.input_name = display_name;
+  in.method = record.method;
+  in.calibration = record.calibration;
+  in.residuals = core::residual_stats<double>(record.calibration, samples);
+  in.samples = samples;
+  in.raw_units = record.units;
+  // With det(W) = 1, F is in the input's units; after --field-strength it is in F's own.
+  if (std::fabs(record.calibration.soft_iron.determinant() - 1.0) < 1e-6)
+    in.calibrated_units = record.units;
+  in.quality = io::to_json(record).value("quality", nlohmann::json::object());
+  core::CoverageMap coverage;
+  for (const auto& x : samples) coverage.update(record.calibration.apply(x));
+  in.coverage = coverage;
+  return in;
+}
+
+namespace {
+
+struct ReportArgs {
+  InputArgs in;
+  std::string calibration, compare_calibration, output;
+  std::string method = "ml";
+  FitSettings settings;
+  std::string units;
+  std::string time_column, truth_column;
+  bool quiet = false;
+};
+
+// The "quality" object exactly as the file holds it, keys the loader does not know included.
+std::optional<nlohmann::json> raw_quality(const std::string& path) {
+  if (path == "-") return std::nullopt;
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const auto j = nlohmann::json::parse(ss.str(), nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object() || !j.contains("quality") || !j["quality"].is_object()) return std::nullopt;
+  return j["quality"];
+}
+
+// Rejected samples in the quality block: "outliers": {"row_ranges": [[first, last], ..]} (1-based
+// sample rows, as magcal fit writes them), or by input line, "rejected_lines": [..] or
+// "outliers": {"lines": [..]} (1-based lines, as the reader counts them).
+std::optional<std::vector<bool>> rejected_flags(const nlohmann::json& quality,
+                                                std::span<const std::size_t> lines) {
+  if (quality.contains("outliers") && quality["outliers"].is_object() &&
+      quality["outliers"].contains("row_ranges") && quality["outliers"]["row_ranges"].is_array()) {
+    // magcal fit's form: [[first, last], ...], 1-based sample rows.
+    std::vector<bool> flags(lines.size(), false);
+    for (const auto& r : quality["outliers"]["row_ranges"]) {
+      if (!r.is_array() || r.size() != 2 || !r[0].is_number_unsigned() ||
+          !r[1].is_number_unsigned())
+        continue;
+      const auto first = r[0].get<std::size_t>(), last = r[1].get<std::size_t>();
+      for (std::size_t row = std::max<std::size_t>(first, 1); row <= last && row <= flags.size();
+           ++row)
+        flags[row - 1] = true;
+    }
+    return flags;
+  }
+  const nlohmann::json* list = nullptr;
+  if (quality.contains("rejected_lines") && quality["rejected_lines"].is_array())
+    list = &quality["rejected_lines"];
+  else if (quality.contains("outliers") && quality["outliers"].is_object() &&
+           quality["outliers"].contains("lines") && quality["outliers"]["lines"].is_array())
+    list = &quality["outliers"]["lines"];
+  if (list == nullptr) return std::nullopt;
+  std::vector<std::size_t> wanted;
+  for (const auto& e : *list)
+    if (e.is_number_unsigned()) wanted.push_back(e.get<std::size_t>());
+  std::sort(wanted.begin(), wanted.end());
+  std::vector<bool> flags(lines.size(), false);
+  for (std::size_t i = 0; i < lines.size(); ++i)
+    flags[i] = std::binary_search(wanted.begin(), wanted.end(), lines[i]);
+  return flags;
+}
+
+std::optional<Eigen::Matrix3d> alignment_of(const io::CalibrationRecord& rec) {
+  if (!rec.extra.contains("alignment")) return std::nullopt;
+  try {
+    Eigen::Matrix3d r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = rec.extra["alignment"].at(i).at(j).get<double>();
+    if (r.allFinite()) return r;
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+
+// Heading of every sample with this calibration, NED body frame as `magcal heading` computes it
+// by default (tilt-compensated with an accelerometer, level without).
+std::vector<double> headings(const io::CalibrationRecord& rec, const LoadedSamples& s) {
+  const auto alignment = alignment_of(rec);
+  std::vector<double> out(s.mag.size());
+  for (std::size_t i = 0; i < s.mag.size(); ++i) {
+    Eigen::Vector3d m = rec.calibration.apply(s.mag[i]);
+    if (alignment) m = *alignment * m;
+    const core::Heading h = s.accel.empty() ? core::level_heading<double>(m)
+                                            : core::tilt_compensated_heading<double>(m, s.accel[i]);
+    out[i] = h.reliable ? h.heading_deg : std::numeric_limits<double>::quiet_NaN();
+  }
+  return out;
+}
+
+int run_report(ReportArgs a) {
+  const auto fail = [](const std::string& message, int code) {
+    fmt::print(stderr, "magcal report: error: {}\n", message);
+    return code;
+  };
+  io::ReaderOptions ro;
+  try {
+    ro = a.in.reader_options();
+  } catch (const std::invalid_argument& e) {
+    return fail(e.what(), kExitUsage);
+  }
+
+  std::optional<io::CalibrationRecord> given, second;
+  try {
+    if (!a.calibration.empty()) given = io::load_calibration(a.calibration);
+    if (!a.compare_calibration.empty()) second = io::load_calibration(a.compare_calibration);
+  } catch (const std::runtime_error& e) {
+    return fail(e.what(), kExitInput);
+  }
+  // A calibration fitted with --axes applies in that frame: repeat its remap, as apply does.
+  if (given && a.in.axes.empty() && given->extra.contains("input") &&
+      given->extra["input"].contains("axes")) {
+    try {
+      ro.axes = io::AxisRemap::parse(given->extra["input"]["axes"].get<std::string>());
+    } catch (const std::exception& e) {
+      return fail(fmt::format("{}: \"input\".\"axes\": {}", a.calibration, e.what()), kExitInput);
+    }
+  }
+
+  LoadedSamples s;
+  try {
+    s = load_samples(a.in.file, ro);
+  } catch (const io::InputError& e) {
+    return fail(e.what(), kExitInput);
+  } catch (const std::invalid_argument& e) {
+    return fail(e.what(), kExitUsage);
+  }
+  const std::string display = a.in.display_name();
+  std::vector<std::string> notes;
+  notes.push_back(fmt::format(
+      "{} samples read from {} (columns {}, {}, {}{}).", s.mag.size(), display,
+      s.info.mag_column_names[0], s.info.mag_column_names[1], s.info.mag_column_names[2],
+      s.info.bad_rows_skipped ? fmt::format("; {} unreadable rows skipped, the first at line {}",
+                                            s.info.bad_rows_skipped, s.info.first_bad_line)
+                              : ""));
+
+  io::CalibrationRecord rec;
+  std::optional<std::vector<bool>> fitted_rejected;  // from the robust fit made here
+  if (given) {
+    rec = *given;
+    notes.push_back(fmt::format("Calibration from {}.", a.calibration));
+  } else {
+    CheckedFit checked;
+    try {
+      checked = fit_checked(s.mag, a.method, a.settings, true, display);
+    } catch (const std::invalid_argument& e) {
+      return fail(e.what(), kExitUsage);
+    }
+    if (!checked.refusal.empty())
+      return fail(
+          fmt::format("refused ({}): {}: {}", checked.refusal_kind, display, checked.refusal),
+          kExitRefused);
+    if (!checked.warning.empty()) notes.push_back(fmt::format("Warning: {}.", checked.warning));
+    const MethodRun& run = checked.run;
+    rec.calibration = run.calibration;
+    rec.method = run.method;
+    rec.quality = io::make_quality(core::residual_stats<double>(run.calibration, s.mag),
+                                   run.iterations, core::to_string(run.status));
+    {
+      core::CoverageMap cov;
+      for (const auto& x : s.mag) cov.update(run.calibration.apply(x));
+      if (!run.circle) rec.quality.coverage_percent = cov.percent();
+    }
+    assess_quality(&checked, s.mag, 1, 60.0, rec.quality.residual_std_percent,
+                   rec.quality.coverage_percent);
+    rec.quality.extra = quality_json(checked.assess, run);
+    if (!checked.assess.outliers.rejected.empty())
+      fitted_rejected = checked.assess.outliers.rejected;
+    rec.extra = run.extra;
+    if (!run.note.empty()) notes.push_back(fmt::format("Model: {}.", run.note));
+    notes.push_back(
+        fmt::format("Fitted here with --method {} (no --calibration given).", a.method));
+  }
+  if (!a.units.empty()) rec.units = a.units;
+
+  io::ReportInput in = report_input_from_record(rec, s.mag, display);
+  if (in.coverage) rec.quality.coverage_percent = in.coverage->percent();
+  if (given) {
+    if (auto q = raw_quality(a.calibration)) in.quality = *q;
+  } else {
+    in.quality = io::to_json(rec).value("quality", nlohmann::json::object());
+  }
+  in.lines = s.lines;
+  in.notes = notes;
+  if (in.quality) in.rejected = rejected_flags(*in.quality, s.lines);
+  if (fitted_rejected) in.rejected = fitted_rejected;
+
+  // Time: a named column, shown from its first value.
+  std::vector<double> time;
+  const auto time_col =
+      a.time_column.empty()
+          ? find_column(s.info, {"seconds_elapsed", "time_s", "t", "time", "timestamp", "elapsed"})
+          : find_column(s.info, {a.time_column});
+  if (!a.time_column.empty() && !time_col)
+    return fail(fmt::format("{}: --time-column: no column named '{}' in the header", display,
+                            a.time_column),
+                kExitUsage);
+  if (time_col) {
+    if (auto t = read_column(a.in.file, s.info, s.lines, *time_col)) {
+      const auto first =
+          std::find_if(t->begin(), t->end(), [](double v) { return std::isfinite(v); });
+      if (first != t->end()) {
+        const double t0 = *first;
+        for (double& v : *t) v -= t0;
+        time = std::move(*t);
+        in.time = time;
+        in.time_label = fmt::format("{} - first value (column '{}')", s.info.header[*time_col],
+                                    s.info.header[*time_col]);
+      }
+    }
+  }
+
+  // Heading, with a second calibration's or the truth column's as the reference.
+  std::optional<std::vector<double>> truth;
+  std::string truth_name;
+  const auto truth_col = a.truth_column.empty() ? find_column(s.info, {"heading_deg"})
+                                                : find_column(s.info, {a.truth_column});
+  if (!a.truth_column.empty() && !truth_col)
+    return fail(fmt::format("{}: --truth-column: no column named '{}' in the header", display,
+                            a.truth_column),
+                kExitUsage);
+  if (truth_col && !second) {
+    truth = read_column(a.in.file, s.info, s.lines, *truth_col);
+    truth_name = fmt::format("truth ({})", s.info.header[*truth_col]);
+  }
+  if (!s.accel.empty() || second || truth) {
+    io::HeadingSeries hs;
+    hs.heading_deg = headings(rec, s);
+    hs.label = s.accel.empty() ? "level heading" : "heading";
+    if (second) {
+      hs.reference_deg = headings(*second, s);
+      hs.reference_label = fmt::format("with {}", a.compare_calibration);
+    } else if (truth) {
+      hs.reference_deg = std::move(truth);
+      hs.reference_label = truth_name;
+    }
+    if (s.accel.empty())
+      in.notes.push_back(
+          "No accelerometer columns: the heading is the level formula (the device assumed flat).");
+    else
+      in.notes.push_back(
+          "Heading: tilt-compensated, NED body frame (x forward, y right, z down), magnetic north, "
+          "as 'magcal heading' computes it by default; unreliable samples (|pitch| > 80 deg) "
+          "are left out.");
+    in.heading = std::move(hs);
+  }
+
+  try {
+    io::write_report(a.output, in);
+  } catch (const std::invalid_argument& e) {
+    return fail(e.what(), kExitRefused);
+  } catch (const std::runtime_error& e) {
+    return fail(e.what(), kExitOutput);
+  }
+  if (!a.quiet) fmt::print(stderr, "magcal report: written to {}\n", a.output);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_report_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<ReportArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "report",
+      "Write one self-contained HTML page with the calibration and its plots: raw and\n"
+      "calibrated samples on the XY, YZ and XZ planes with the fitted ellipse and circle,\n"
+      "the residual histogram, |m_cal| along the recording, the coverage of the sphere of\n"
+      "directions, and the heading (when the file has accelerometer or heading columns).\n"
+      "Without --calibration the samples are fitted first (--method, default ml).\n"
+      "No script, no network: it opens offline and prints. See docs/report.md.");
+  add_input_options(cmd, &args->in);
+  cmd->add_option("-c,--calibration", args->calibration,
+                  "Calibration JSON to show (from 'magcal fit -o'); default: fit the file");
+  cmd->add_option("-o,--output", args->output, "The HTML file to write (atomically)")->required();
+  cmd->add_option("-m,--method", args->method, "Fitting method when there is no --calibration")
+      ->check(CLI::IsMember(method_names()))
+      ->capture_default_str();
+  cmd->add_option("--model", args->settings.model,
+                  "ml model when fitting: auto, offset, diagonal, full")
+      ->check(CLI::IsMember({"auto", "offset", "diagonal", "full"}))
+      ->capture_default_str();
+  cmd->add_option("--units", args->units,
+                  "Units of the raw samples for the axis labels (e.g. counts, uT); default:\n"
+                  "the calibration's \"units\", else 'input units'");
+  cmd->add_option("--compare-calibration", args->compare_calibration,
+                  "A second calibration JSON: plot the heading difference against it");
+  cmd->add_option("--time-column", args->time_column,
+                  "Header name of the time column (default: seconds_elapsed, time_s, t, time,\n"
+                  "timestamp or elapsed when present; else the row index)");
+  cmd->add_option("--truth-column", args->truth_column,
+                  "Header name of a reference heading column in degrees (default: heading_deg\n"
+                  "when present, e.g. from 'magcal simulate')");
+  cmd->add_flag("-q,--quiet", args->quiet, "No notices on standard error");
+  cmd->callback([args, exit_code]() { *exit_code = run_report(*args); });
+}
+
+}  // namespace magcal::cli

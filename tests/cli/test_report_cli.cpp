@@ -1,0 +1,141 @@
+// magcal report, end to end: the page for the bundled recording and for simulated data with a
+// known truth, exit codes, atomic output, and the size of a 1,000,000-row report.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "../support/cli_runner.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kExe = MAGCAL_EXE;
+const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
+
+using Result = magcal::test::CliResult;
+using magcal::test::slurp;
+
+std::size_t count(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t pos = s.find(what); pos != std::string::npos; pos = s.find(what, pos + 1)) ++n;
+  return n;
+}
+
+// 6 significant digits, trailing zeros dropped: how the report prints b and F.
+std::string six(double v) {
+  std::ostringstream ss;
+  ss << std::setprecision(6) << v;
+  return ss.str();
+}
+
+class ReportCli : public magcal::test::CliTest {};
+
+TEST_F(ReportCli, BundledRecordingShowsTheFitAndEveryPlot) {
+  ASSERT_EQ(run("fit --quiet --json '" + kQmc + "' -o '" + path("cal.json") + "'").code, 0);
+  const auto cal = nlohmann::json::parse(slurp(path("cal.json")));
+  for (const std::string mode : {"fit", "calibration"}) {
+    const std::string out = path(mode + ".html");
+    const Result r = run("report '" + kQmc + "' -o '" + out + "' --units counts" +
+                         (mode == "calibration" ? " -c '" + path("cal.json") + "'" : ""));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string html = slurp(out);
+    // The same calibration as `magcal fit`, printed in the summary.
+    EXPECT_NE(html.find("<td><span class=\"mono\">" + six(cal["field_strength"].get<double>()) +
+                        "</span> (counts)"),
+              std::string::npos)
+        << mode;
+    EXPECT_NE(html.find("[" + six(cal["hard_iron"][0].get<double>()) + ", " +
+                        six(cal["hard_iron"][1].get<double>()) + ", " +
+                        six(cal["hard_iron"][2].get<double>()) + "]"),
+              std::string::npos)
+        << mode;
+    EXPECT_NE(html.find("<th>samples</th><td>22745</td>"), std::string::npos) << mode;
+    EXPECT_NE(html.find("X (counts)"), std::string::npos);
+    for (const char* id : {"raw-xy", "raw-yz", "raw-xz", "cal-xy", "cal-yz", "cal-xz",
+                           "residual-histogram", "norm-series", "coverage"})
+      EXPECT_EQ(count(html, std::string("data-plot=\"") + id + "\""), 1u) << mode << " " << id;
+    // 22745 samples thinned to 4000 per scatter plot; all 100 cells reached (fit says 100 %).
+    EXPECT_EQ(count(html, "<circle"), 6u * 4000u) << mode;
+    EXPECT_EQ(count(html, "class=\"cell\""), 100u);
+    EXPECT_EQ(count(html, "class=\"cell missing\""), 0u);
+    EXPECT_EQ(html.find("data-plot=\"heading"), std::string::npos);  // no accelerometer
+  }
+}
+
+TEST_F(ReportCli, SimulatedRecordingHeadingMatchesTheTruth) {
+  ASSERT_EQ(run("simulate --samples 3000 --motion figure8 --noise-percent 0.5 --seed 11 -o '" +
+                path("sim.csv") + "' --truth '" + path("truth.json") + "'")
+                .code,
+            0);
+  const Result r = run("report --quiet '" + path("sim.csv") + "' -o '" + path("sim.html") + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  const std::string html = slurp(path("sim.html"));
+  EXPECT_EQ(count(html, "data-plot=\"heading-series\""), 1u);
+  EXPECT_EQ(count(html, "data-plot=\"heading-difference\""), 1u);
+  // Against the simulation's own truth heading: a good fit with 0.5 % noise is within a degree.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(html, m, std::regex("over 3000 samples: rms ([0-9.]+) deg")))
+      << "no heading difference caption";
+  const double rms = std::stod(m[1]);
+  EXPECT_GT(rms, 0.05);
+  EXPECT_LT(rms, 1.0);
+  // Against a second calibration (the simulation's truth).
+  const Result c = run("report --quiet '" + path("sim.csv") + "' -o '" + path("vs.html") +
+                       "' --compare-calibration '" + path("truth.json") + "'");
+  ASSERT_EQ(c.code, 0) << c.err;
+  const std::string vs = slurp(path("vs.html"));
+  EXPECT_NE(vs.find("heading - with " + path("truth.json")), std::string::npos);
+  ASSERT_TRUE(std::regex_search(vs, m, std::regex("over [0-9]+ samples: rms ([0-9.]+) deg")));
+  // Both headings carry the same noise: they differ by the calibration error only (not zero:
+  // the fit is not the truth).
+  EXPECT_GT(std::stod(m[1]), 0.001);
+  EXPECT_LT(std::stod(m[1]), 0.3);
+}
+
+TEST_F(ReportCli, ExitCodesAndAtomicOutput) {
+  EXPECT_EQ(run("report '" + kQmc + "'").code, 2);  // --output is required
+  EXPECT_EQ(run("report '" + path("missing.csv") + "' -o '" + path("r.html") + "'").code, 3);
+  std::ofstream(path("bad.json")) << "{\"format\": \"something else\"}";
+  EXPECT_EQ(
+      run("report '" + kQmc + "' -c '" + path("bad.json") + "' -o '" + path("r.html") + "'").code,
+      3);
+  std::ofstream(path("line.csv")) << "mx,my,mz\n1,2,3\n2,4,6\n3,6,9\n4,8,12\n5,10,15\n6,12,18\n"
+                                     "7,14,21\n8,16,24\n9,18,27\n10,20,30\n11,22,33\n12,24,36\n";
+  const Result refused = run("report '" + path("line.csv") + "' -o '" + path("r.html") + "'");
+  EXPECT_EQ(refused.code, 4) << refused.err;
+  EXPECT_FALSE(fs::exists(path("r.html")));
+  // An existing report is left as it was when the new one cannot be written.
+  std::ofstream(path("old.html")) << "old";
+  EXPECT_EQ(run("report '" + path("line.csv") + "' -o '" + path("old.html") + "'").code, 4);
+  EXPECT_EQ(slurp(path("old.html")), "old");
+  EXPECT_EQ(run("report '" + kQmc + "' -o '" + path("no/such/dir/r.html") + "'").code, 5);
+  EXPECT_EQ(run("report '" + kQmc + "' -o '" + path("r.html") + "' --time-column nope").code, 2);
+}
+
+TEST_F(ReportCli, MillionRowReportStaysSmall) {
+  ASSERT_EQ(run("simulate --samples 1000000 --seed 5 -o '" + path("big.csv") + "'").code, 0);
+  const Result r = run("report --quiet '" + path("big.csv") + "' -o '" + path("big.html") + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto size = fs::file_size(path("big.html"));
+  EXPECT_LT(size, 5u << 20) << size << " bytes";
+  const std::string html = slurp(path("big.html"));
+  // 6 projections of 4000 samples, truth heading 4000, computed heading 4000 less the samples
+  // tilted beyond 80 degrees (unreliable, left out: 1 - sin 80 deg = 1.5 % of random attitudes).
+  const std::size_t circles = count(html, "<circle");
+  EXPECT_LE(circles, 6u * 4000u + 2u * 4000u);
+  EXPECT_GE(circles, 6u * 4000u + 4000u + 3850u);
+  EXPECT_NE(html.find("<th>samples</th><td>1000000</td>"), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,309 @@
+// The HTML report and its SVG writer: the ellipsoid outline against brute-force projections,
+// thinning bounds, escaping, well-formed markup, and the page's self-containment.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "magcal/io/html_report.hpp"
+#include "magcal/io/svg_plot.hpp"
+
+namespace {
+
+using magcal::core::Calibration;
+using magcal::io::ellipsoid_outline;
+using magcal::io::ReportInput;
+namespace svg = magcal::io::svg;
+
+// A calibration with a full, strongly non-diagonal W (symmetric positive definite).
+Calibration<double> tilted_calibration() {
+  Calibration<double> c;
+  c.hard_iron = {120.0, -45.0, 300.0};
+  Eigen::Matrix3d q = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
+  c.soft_iron = q * Eigen::Vector3d(0.6, 1.1, 1.7).asDiagonal() * q.transpose();
+  c.field_strength = 50.0;
+  c.model = magcal::core::ModelKind::kFull;
+  return c;
+}
+
+// Points on the raw ellipsoid |W (x - b)| = F: x = b + F W^-1 u for unit vectors u.
+std::vector<Eigen::Vector3d> ellipsoid_points(const Calibration<double>& c, int n,
+                                              unsigned seed = 7) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g;  // any unit vectors will do here: no cross-platform output
+  const Eigen::Matrix3d w_inv = c.soft_iron.inverse();
+  std::vector<Eigen::Vector3d> out;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d u = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    out.push_back(c.hard_iron + c.field_strength * w_inv * u);
+  }
+  return out;
+}
+
+TEST(EllipsoidOutline, IsTheShadowOfSampledEllipsoidPoints) {
+  const auto c = tilted_calibration();
+  const auto pts = ellipsoid_points(c, 200000);
+  for (const auto [u, v] : {std::pair{0, 1}, std::pair{1, 2}, std::pair{0, 2}}) {
+    const auto e = ellipsoid_outline(c, u, v);
+    // Every projected point lies inside the ellipse, and the farthest ones reach its rim.
+    double max_q = 0;
+    for (const auto& x : pts) {
+      const Eigen::Vector2d d = Eigen::Vector2d(x(u), x(v)) - e.centre;
+      max_q = std::max(max_q, d.dot(e.m * d));
+    }
+    EXPECT_LE(max_q, 1.0 + 1e-9) << u << v;
+    EXPECT_GT(max_q, 0.999) << u << v;
+    // The extent along each direction (support function) matches the sampled cloud's.
+    for (int k = 0; k < 36; ++k) {
+      const double t = M_PI * k / 36;
+      const Eigen::Vector2d dir(std::cos(t), std::sin(t));
+      double reach = -1e300;
+      for (const auto& x : pts) reach = std::max(reach, dir.dot(Eigen::Vector2d(x(u), x(v))));
+      const double support = dir.dot(e.centre) + std::sqrt(dir.dot(e.m.inverse() * dir));
+      EXPECT_NEAR(reach, support, 2e-3 * c.field_strength) << u << v << " angle " << t;
+    }
+  }
+}
+
+TEST(EllipsoidOutline, InverseIsTheBlockOfTheInverseQuadric) {
+  // Independent of the Schur complement: the shadow of {d^T A d <= 1} has support function
+  // sqrt(e^T A^-1 e) for e in the plane, so its matrix inverse is the (u, v) block of A^-1.
+  const auto c = tilted_calibration();
+  const Eigen::Matrix3d a_inv =
+      (c.soft_iron.transpose() * c.soft_iron / (c.field_strength * c.field_strength)).inverse();
+  for (const auto [u, v] : {std::pair{0, 1}, std::pair{1, 2}, std::pair{0, 2}}) {
+    const auto e = ellipsoid_outline(c, u, v);
+    Eigen::Matrix2d block;
+    block << a_inv(u, u), a_inv(u, v), a_inv(v, u), a_inv(v, v);
+    EXPECT_LT((e.m.inverse() - block).norm(), 1e-9 * block.norm()) << u << v;
+    EXPECT_EQ(e.centre, Eigen::Vector2d(c.hard_iron(u), c.hard_iron(v)));
+  }
+}
+
+TEST(EllipsoidOutline, OutlinePointsLieOnTheEllipse) {
+  const auto e = ellipsoid_outline(tilted_calibration(), 0, 2);
+  const auto pts = e.outline(90);
+  ASSERT_EQ(pts.size(), 90u);
+  for (const auto& p : pts) {
+    const Eigen::Vector2d d = p - e.centre;
+    EXPECT_NEAR(d.dot(e.m * d), 1.0, 1e-12);
+  }
+}
+
+TEST(EllipsoidOutline, SphereGivesCircleOfRadiusF) {
+  Calibration<double> c;
+  c.hard_iron = {1, 2, 3};
+  c.field_strength = 40;  // W = I: a sphere of radius 40 about b
+  const auto e = ellipsoid_outline(c, 1, 2);
+  EXPECT_NEAR(e.m(0, 0), 1.0 / 1600, 1e-15);
+  EXPECT_NEAR(e.m(1, 1), 1.0 / 1600, 1e-15);
+  EXPECT_NEAR(e.m(0, 1), 0.0, 1e-15);
+  EXPECT_THROW(ellipsoid_outline(c, 1, 1), std::invalid_argument);
+}
+
+TEST(SvgPlot, StrideIndicesAreBoundedEvenAndDeterministic) {
+  EXPECT_EQ(svg::stride_indices(5, 10).size(), 5u);
+  const auto idx = svg::stride_indices(1000003, 4000);
+  ASSERT_EQ(idx.size(), 4000u);
+  EXPECT_EQ(idx.front(), 0u);
+  EXPECT_LT(idx.back(), 1000003u);
+  EXPECT_GT(idx.back(), 1000003u - 300);
+  for (std::size_t k = 1; k < idx.size(); ++k) {
+    EXPECT_GT(idx[k], idx[k - 1]);
+    EXPECT_LE(idx[k] - idx[k - 1], 251u);  // 1000003 / 4000 = 250.0008
+  }
+  EXPECT_EQ(idx, svg::stride_indices(1000003, 4000));
+}
+
+TEST(SvgPlot, MinMaxBinsKeepEverySpike) {
+  std::vector<double> x(100000), y(100000);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = static_cast<double>(i), y[i] = 1.0;
+  y[12345] = 50.0;  // one spike
+  y[99999] = -7.0;
+  const auto bins = svg::min_max_bins(x, y, 800);
+  ASSERT_EQ(bins.size(), 800u);
+  double top = -1e9, bottom = 1e9;
+  std::size_t total = 0;
+  for (const auto& b : bins) top = std::max(top, b.y_max), bottom = std::min(bottom, b.y_min);
+  for (const auto& b : bins) total += b.count;
+  EXPECT_EQ(top, 50.0);
+  EXPECT_EQ(bottom, -7.0);
+  EXPECT_EQ(total, x.size());
+}
+
+TEST(SvgPlot, NiceTicksAndNumbers) {
+  const auto t = svg::nice_ticks(-0.3, 1.7, 5);
+  ASSERT_EQ(t, (std::vector<double>{0.0, 0.5, 1.0, 1.5}));
+  EXPECT_EQ(svg::nice_ticks(1, 1), std::vector<double>{});
+  EXPECT_EQ(svg::format_number(1069.9218), "1069.92");
+  EXPECT_EQ(svg::format_number(0.0125), "0.0125");
+  EXPECT_EQ(svg::format_number(-2.0), "-2");
+  EXPECT_EQ(svg::format_number(2.5e8), "2.5e+08");
+  EXPECT_EQ(svg::escape("a<b>&\"c'"), "a&lt;b&gt;&amp;&quot;c&#39;");
+}
+
+TEST(SvgPlot, EqualAxesGiveTheSameScaleOnBothAxes) {
+  svg::PlotOptions o;
+  o.equal_axes = true;
+  o.width_px = 400;
+  o.height_px = 300;
+  svg::Plot p(o, {0, 10}, {0, 100});
+  EXPECT_NEAR(p.px(1) - p.px(0), p.py(0) - p.py(1), 1e-12);
+  EXPECT_LE(p.py(100), p.py(0));  // y up
+  EXPECT_LE(p.x_range().lo, 0.0);
+  EXPECT_GE(p.x_range().hi, 10.0);
+}
+
+// --- the page --------------------------------------------------------------------------------
+
+std::size_t count(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t pos = s.find(what); pos != std::string::npos; pos = s.find(what, pos + 1)) ++n;
+  return n;
+}
+
+// Element tags balance: every <svg>, <g>, <section>, ... opened is closed, in order.
+bool balanced(const std::string& html, std::string* why) {
+  static const std::regex tag("<(/?)([a-zA-Z][a-zA-Z0-9]*)([^>]*)>");
+  static const std::vector<std::string> void_elements = {"meta", "br",   "img",
+                                                         "hr",   "link", "input"};
+  std::vector<std::string> stack;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), tag); it != std::sregex_iterator();
+       ++it) {
+    const std::string name = (*it)[2], attrs = (*it)[3];
+    if ((*it)[1] == "/") {
+      if (stack.empty() || stack.back() != name) {
+        *why = "</" + name + "> closes " + (stack.empty() ? "nothing" : "<" + stack.back() + ">");
+        return false;
+      }
+      stack.pop_back();
+    } else if (!(attrs.size() && attrs.back() == '/') &&
+               std::find(void_elements.begin(), void_elements.end(), name) == void_elements.end()) {
+      stack.push_back(name);
+    }
+  }
+  if (!stack.empty()) *why = "<" + stack.back() + "> is never closed";
+  return stack.empty();
+}
+
+struct Fixture {
+  Calibration<double> cal = tilted_calibration();
+  std::vector<Eigen::Vector3d> samples;
+  std::vector<std::size_t> lines;
+  ReportInput in;
+
+  explicit Fixture(int n) {
+    samples = ellipsoid_points(cal, n, 3);
+    for (int i = 0; i < n; ++i) lines.push_back(static_cast<std::size_t>(i) + 2);
+    in.input_name = "log <1> & \"two\".csv";
+    in.method = "ml";
+    in.calibration = cal;
+    in.residuals = magcal::core::residual_stats<double>(cal, samples);
+    in.samples = samples;
+    in.lines = lines;
+    magcal::core::CoverageMap cov;
+    for (const auto& x : samples) cov.update(cal.apply(x));
+    in.coverage = cov;
+  }
+};
+
+TEST(HtmlReport, IsSelfContainedWellFormedAndEscapesNames) {
+  Fixture f(3000);
+  const std::string html = magcal::io::render_report_html(f.in);
+  EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_NE(html.find("content=\"default-src 'none'; style-src 'unsafe-inline'; img-src data:\""),
+            std::string::npos);
+  EXPECT_NE(html.find("log &lt;1&gt; &amp; &quot;two&quot;.csv"), std::string::npos);
+  EXPECT_EQ(html.find("log <1>"), std::string::npos);
+  // Nothing that could load anything: no script, no external reference of any kind.
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("src="), std::string::npos);
+  EXPECT_EQ(html.find("href"), std::string::npos);
+  EXPECT_EQ(html.find("url("), std::string::npos);
+  EXPECT_EQ(html.find("@import"), std::string::npos);
+  EXPECT_NE(html.find("@media print"), std::string::npos);
+  std::string why;
+  EXPECT_TRUE(balanced(html, &why)) << why;
+  // The plots: 3 raw + 3 calibrated scatter with all 3000 samples each, histogram, series,
+  // coverage with 100 cells.
+  for (const char* id : {"raw-xy", "raw-yz", "raw-xz", "cal-xy", "cal-yz", "cal-xz",
+                         "residual-histogram", "norm-series", "coverage"})
+    EXPECT_NE(html.find(std::string("data-plot=\"") + id + "\""), std::string::npos) << id;
+  EXPECT_EQ(count(html, "<circle"), 6u * 3000u);
+  EXPECT_EQ(count(html, "class=\"cell"), 100u);
+  EXPECT_EQ(html.find("data-plot=\"heading-series\""), std::string::npos);  // none given
+}
+
+TEST(HtmlReport, ThinningBoundsTheDrawingAndTheSize) {
+  Fixture f(200000);
+  f.in.thinning.scatter_points = 1500;
+  std::vector<bool> rejected(f.samples.size(), false);
+  for (std::size_t i = 50000; i < 50400; ++i) rejected[i] = true;  // one run of 400
+  f.in.rejected = rejected;
+  magcal::io::HeadingSeries hs;
+  hs.heading_deg.assign(f.samples.size(), 10.0);
+  hs.reference_deg = std::vector<double>(f.samples.size(), 355.0);
+  f.in.heading = hs;
+  const std::string html = magcal::io::render_report_html(f.in);
+  // 6 scatter plots of 1500 accepted + 375 rejected (a quarter of the budget, all 400 > 375),
+  // the |m_cal| series' rejected marks (375), heading and reference (1500 each).
+  EXPECT_EQ(count(html, "<circle"), 6u * (1500 + 375) + 375 + 2 * 1500);
+  EXPECT_LT(html.size(), 2u << 20);
+  // The rejected run is named by its input lines (sample i is on line i + 2).
+  EXPECT_NE(html.find("400 (0.2 % of the samples), lines: 50002&ndash;50401"), std::string::npos);
+  // Heading difference wraps: 10 - 355 = 15 degrees, not -345.
+  EXPECT_NE(html.find("rms 15 deg, largest 15 deg"), std::string::npos);
+  std::string why;
+  EXPECT_TRUE(balanced(html, &why)) << why;
+}
+
+TEST(HtmlReport, RendersTheQualityBlockGenerically) {
+  Fixture f(500);
+  f.in.quality = nlohmann::json::parse(R"({
+      "verdict": "poor", "reasons": ["coverage below 50 %", "a <b> tag"],
+      "uncertainty": {"hard_iron_sigma": [1.5, 2.25, 3.0]},
+      "outliers": {"count": 12, "lines": [5, 6, 7]}, "samples": 500})");
+  const std::string html = magcal::io::render_report_html(f.in);
+  EXPECT_NE(html.find("<span class=\"verdict bad\">poor</span>"), std::string::npos);
+  EXPECT_NE(html.find("<li>coverage below 50 %</li>"), std::string::npos);
+  EXPECT_NE(html.find("<li>a &lt;b&gt; tag</li>"), std::string::npos);
+  EXPECT_NE(html.find("<th>hard_iron_sigma</th>"), std::string::npos);
+  EXPECT_NE(html.find(">2.25<"), std::string::npos);
+  EXPECT_NE(html.find("<th>count</th>"), std::string::npos);
+  std::string why;
+  EXPECT_TRUE(balanced(html, &why)) << why;
+}
+
+TEST(HtmlReport, RefusesMismatchedInputsAndWritesAtomically) {
+  Fixture f(100);
+  std::vector<double> time(99, 0.0);
+  f.in.time = time;
+  EXPECT_THROW(magcal::io::render_report_html(f.in), std::invalid_argument);
+  f.in.time = {};
+  f.in.calibration.field_strength = 0;
+  EXPECT_THROW(magcal::io::render_report_html(f.in), std::invalid_argument);
+  f.in.calibration.field_strength = 50;
+
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("magcal_report_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path out = dir / "r.html";
+  magcal::io::write_report(out.string(), f.in);
+  std::ifstream in(out);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), magcal::io::render_report_html(f.in));
+  EXPECT_THROW(magcal::io::write_report((dir / "no/such/dir/r.html").string(), f.in),
+               std::runtime_error);
+  fs::remove_all(dir);
+}
+
+}  // namespace
