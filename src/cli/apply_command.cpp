@@ -78,7 +78,8 @@ int run_apply(const ApplyArgs& a) {
     return kExitUsage;
   } catch (const std::system_error& e) {
     if (e.code().value() == EPIPE) return kExitOk;  // the reader went away (| head)
-    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    fmt::print(stderr, "magcal apply: error: writing {}: {}\n",
+               a.output.empty() ? "<stdout>" : a.output, e.code().message());
     return kExitOutput;
   } catch (const std::runtime_error& e) {
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());

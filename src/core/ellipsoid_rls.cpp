@@ -14,6 +14,7 @@ void EllipsoidRls<Scalar>::reset() {
   scale_ = settings_.scale;
   count_ = 0;
   non_finite_ = 0;
+  pending_n_ = 0;
 }
 
 template <typename Scalar>
@@ -30,9 +31,28 @@ void EllipsoidRls<Scalar>::update(const Vector3<Scalar>& m_raw) {
     return;
   }
   if (!(scale_ > Scalar(0))) {
-    center_ = m_raw;
-    scale_ = std::max(m_raw.norm(), Scalar(1e-30));
+    pending_[static_cast<std::size_t>(pending_n_++)] = m_raw;
+    if (pending_n_ == kPendingSamples) start();
+    return;
   }
+  step(m_raw);
+}
+
+template <typename Scalar>
+void EllipsoidRls<Scalar>::start() {
+  center_ = pending_[0];
+  Scalar reach = Scalar(0);
+  for (int i = 1; i < pending_n_; ++i)
+    reach = std::max(reach, (pending_[static_cast<std::size_t>(i)] - center_).norm());
+  const Scalar norm = center_.norm();
+  scale_ = reach > Scalar(1e-6) * norm && reach > Scalar(0) ? reach : std::max(norm, Scalar(1e-30));
+  const int n = pending_n_;
+  pending_n_ = 0;
+  for (int i = 0; i < n; ++i) step(pending_[static_cast<std::size_t>(i)]);
+}
+
+template <typename Scalar>
+void EllipsoidRls<Scalar>::step(const Vector3<Scalar>& m_raw) {
   Vector6 a;
   Scalar b;
   regressor(((m_raw - center_) / scale_).eval(), &a, &b);
@@ -50,6 +70,11 @@ void EllipsoidRls<Scalar>::update(const Vector3<Scalar>& m_raw) {
 
 template <typename Scalar>
 typename EllipsoidRls<Scalar>::Result EllipsoidRls<Scalar>::result() const {
+  if (!(scale_ > Scalar(0)) && pending_n_ > 0) {
+    EllipsoidRls copy = *this;  // fewer than kPendingSamples so far: normalise on those
+    copy.start();
+    return copy.result();
+  }
   Result r;
   r.samples = count_;
   if (count_ < 6) return r;

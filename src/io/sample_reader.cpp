@@ -477,6 +477,70 @@ bool all_digits(std::string_view s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
+/// "1,5", "-0,25", "+12,0": a number written with a decimal comma (and no point).
+bool decimal_comma_number(std::string_view f) {
+  f = trim(f);
+  if (!f.empty() && (f.front() == '+' || f.front() == '-')) f.remove_prefix(1);
+  const std::size_t comma = f.find(',');
+  if (comma == std::string_view::npos || comma == 0 || comma + 1 == f.size()) return false;
+  return all_digits(f.substr(0, comma)) && all_digits(f.substr(comma + 1));
+}
+
+/// A line of three or more numbers separated by ';', tabs or spaces, at least one of them with a
+/// decimal comma: "1,5;2,25;3" (a spreadsheet saved in a locale that writes 1,5 for 1.5).
+bool decimal_comma_line(std::string_view line) {
+  if (line.find(',') == std::string_view::npos) return false;
+  const char sep = line.find(';') != std::string_view::npos    ? ';'
+                   : line.find('\t') != std::string_view::npos ? '\t'
+                                                               : ' ';
+  std::vector<std::string_view> fields;
+  split_fields(line, sep, fields);
+  std::size_t commas = 0;
+  for (auto f : fields) {
+    if (decimal_comma_number(f)) {
+      ++commas;
+    } else if (f.find(',') != std::string_view::npos || !is_numeric(f)) {
+      return false;
+    }
+  }
+  return fields.size() >= 3 && commas > 0;
+}
+
+/// Whether a line holds carriage returns with a row of 3 or more numbers between them: a file
+/// whose lines end with CR alone. (A CR in a preamble line, like a terminal's progress output,
+/// is left alone.)
+bool rows_behind_cr(std::string_view line) {
+  if (line.find('\r') == std::string_view::npos) return false;
+  std::vector<std::string_view> fields;
+  std::size_t b = 0;
+  for (;;) {
+    const std::size_t e = std::min(line.find('\r', b), line.size());
+    const std::string_view piece = line.substr(b, e - b);
+    split_fields(piece, detect_separator(piece), fields);
+    if (std::count_if(fields.begin(), fields.end(), is_numeric) >= 3) return true;
+    if (e == line.size()) return false;
+    b = e + 1;
+  }
+}
+
+/// Whether the bytes look like UTF-16 text without a byte order mark: ASCII characters each
+/// followed (little endian) or preceded (big endian) by a NUL byte.
+bool looks_like_utf16(std::string_view s) {
+  s = s.substr(0, 64);
+  std::size_t nul[2] = {0, 0}, other[2] = {0, 0};
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '\0') {
+      ++nul[i % 2];
+    } else {
+      ++other[i % 2];
+    }
+  }
+  // A line split at '\n' may start with the NUL of the previous "\n\0" (little endian).
+  const bool le = nul[1] >= 2 && other[1] == 0 && nul[0] <= 1;
+  const bool be = nul[0] >= 2 && other[0] == 0 && nul[1] <= 1;
+  return le || be;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -672,6 +736,24 @@ struct SampleReader::Impl {
     return cols;
   }
 
+  /// Refuses a column chosen by its header name when another column has the same name: which of
+  /// the two holds the sensor is unknown.
+  void check_unique(const std::array<std::size_t, 3>& cols, const std::array<bool, 3>& by_name) {
+    for (int i = 0; i < 3; ++i) {
+      if (!by_name[i] || !info.has_header) continue;
+      const std::string& n = info.header[cols[i]];
+      for (std::size_t c = 0; c < info.header.size(); ++c) {
+        if (c == cols[i] || !iequals(info.header[c], n)) continue;
+        fail(info.header_line, 0,
+             fmt::format("found the column name '{}' twice in the header (columns {} and {}), so "
+                         "it is unknown which one to use; rename one of them, or pass --columns "
+                         "with 1-based column numbers, e.g. --columns {},{},{}",
+                         n, std::min(c, cols[i]) + 1, std::max(c, cols[i]) + 1, cols[0] + 1,
+                         cols[1] + 1, cols[2] + 1));
+      }
+    }
+  }
+
   void set_names(const std::array<std::size_t, 3>& cols, std::array<std::string, 3>& names) {
     for (int i = 0; i < 3; ++i)
       names[i] = info.has_header && cols[i] < info.header.size()
@@ -711,6 +793,8 @@ struct SampleReader::Impl {
     if (info.has_header) triads = find_triads(info.header);
     if (have_spec_mag) {
       info.mag_columns = resolve_spec("--columns", spec_mag);
+      check_unique(info.mag_columns,
+                   {!all_digits(spec_mag[0]), !all_digits(spec_mag[1]), !all_digits(spec_mag[2])});
     } else if (info.has_header) {
       const Triad* t = first_complete(triads, Sensor::kMag);
       if (!t) t = first_complete(triads, Sensor::kBare);
@@ -730,6 +814,7 @@ struct SampleReader::Impl {
                          partial_note, join(info.header)));
       }
       for (int i = 0; i < 3; ++i) info.mag_columns[i] = static_cast<std::size_t>(t->col[i]);
+      check_unique(info.mag_columns, {true, true, true});
     } else if (info.column_count == 3) {
       info.mag_columns = {0, 1, 2};
     } else {
@@ -822,12 +907,47 @@ struct SampleReader::Impl {
       data_line_no = no;
     };
 
+    std::size_t decimal_comma_no = 0;  // the first line that looks like "1,5;2,25;3"
     while (next_line(line)) {
+      if (line_no == 1 && (line.substr(0, 2) == "\xFF\xFE" || line.substr(0, 2) == "\xFE\xFF"))
+        fail(1, 0,
+             fmt::format("the file is UTF-16 text (it starts with the byte order mark {}); "
+                         "expected UTF-8 or ASCII text; save it as UTF-8, e.g. iconv -f UTF-16 "
+                         "-t UTF-8 FILE > FILE.utf8.csv",
+                         line[0] == '\xFF' ? "FF FE" : "FE FF"));
       if (skip_line(line)) continue;
-      if (std::memchr(line.data(), '\0', line.size()))
+      if (std::memchr(line.data(), '\0', line.size())) {
+        if (looks_like_utf16(line))
+          fail(line_no, 0,
+               "found NUL bytes between the characters: the file looks like UTF-16 text; "
+               "expected UTF-8 or ASCII text; save it as UTF-8, e.g. iconv -f UTF-16 -t UTF-8 "
+               "FILE > FILE.utf8.csv");
         fail(line_no, 0,
              "found a NUL byte, this looks like a binary file; expected text with one sample "
-             "per line (CSV, TSV or whitespace-separated numbers)");
+             "per line (CSV, TSV or whitespace-separated numbers); pass the text log, not a "
+             "binary one");
+      }
+      // A few stray control bytes (a serial port's noise at start-up) make a preamble line;
+      // many make a binary file.
+      const auto is_control = [](char c) {
+        const auto u = static_cast<unsigned char>(c);
+        return (u < 0x20 && c != '\t' && c != '\r') || u == 0x7f;
+      };
+      const auto controls =
+          static_cast<std::size_t>(std::count_if(line.begin(), line.end(), is_control));
+      const auto control = std::find_if(line.begin(), line.end(), is_control);
+      if (controls >= 4 && controls * 20 >= line.size())
+        fail(line_no, 0,
+             fmt::format("found the control byte 0x{:02X} at byte {} of the line, this looks like "
+                         "a binary file; expected text with one sample per line (CSV, TSV or "
+                         "whitespace-separated numbers); pass the text log, not a binary one",
+                         static_cast<unsigned char>(*control), control - line.begin() + 1));
+      if (rows_behind_cr(line))
+        fail(line_no, 0,
+             "found a carriage return (CR) inside the line: the lines end with CR alone (classic "
+             "Mac OS, some serial terminals); expected LF or CR LF line ends; convert the file, "
+             "e.g. tr '\\r' '\\n' < FILE > FILE.lf.csv");
+      if (decimal_comma_no == 0 && decimal_comma_line(line)) decimal_comma_no = line_no;
       const char sep = detect_separator(line);
       split_fields(line, sep, fields);
       std::size_t numbers = 0, texts = 0;
@@ -876,8 +996,14 @@ struct SampleReader::Impl {
           "line is line {}: '{}')",
           line_no, prev_line_no, snippet(prev_line, 60));
     }
+    if (decimal_comma_no != 0)
+      fail(decimal_comma_no, 0,
+           "found numbers with a decimal comma (like 1,5), which are not supported; expected a "
+           "decimal point (1.5); export the file with '.' as the decimal separator, or convert "
+           "it, e.g. sed 's/,/./g' FILE > FILE.csv when ',' is not also the separator");
     msg +=
-        "; expected lines of numbers like 6202,682,4812, optionally after a header like mx,my,mz";
+        "; expected lines of numbers like 6202,682,4812, optionally after a header like mx,my,mz; "
+        "check that this is the sample file";
     fail(0, 0, std::move(msg));
   }
 
@@ -890,13 +1016,43 @@ struct SampleReader::Impl {
     }
   }
 
+  /// A separator other than the file's inside a bad field ("6177;682;4827" in a CSV file) when
+  /// the field splits at it into numbers: the row was written with another separator.
+  char other_separator(std::string_view f) const {
+    for (const char sep : {',', ';', '\t'}) {
+      if (sep == info.separator || f.find(sep) == std::string_view::npos) continue;
+      std::vector<std::string_view> parts;
+      split_fields(f, sep, parts);
+      if (parts.size() >= 2 && std::all_of(parts.begin(), parts.end(), is_numeric)) return sep;
+    }
+    return 0;
+  }
+
   void report_field(std::string_view line, std::size_t col, NumStatus st) {
     split_fields(line, info.separator, fields);
     std::string_view f = col < fields.size() ? trim(fields[col]) : std::string_view();
     if (f.size() >= 2 && f.front() == '"' && f.back() == '"') f = trim(f.substr(1, f.size() - 2));
     if (f.empty()) st = NumStatus::kEmpty;
     const std::string label = column_label(col);
-    if (st == NumStatus::kEmpty) {
+    if (f.find('\0') != std::string_view::npos) {
+      bad_row(col + 1, fmt::format("found a NUL byte in column {}, expected a number (NUL bytes "
+                                   "are what a write cut short on an SD card leaves); {}",
+                                   label, kSkipHint));
+    } else if (f.find('\r') != std::string_view::npos) {
+      bad_row(col + 1, fmt::format("found '{}' in column {}, expected a number: a carriage "
+                                   "return (CR) inside the line, are the line ends CR alone? "
+                                   "convert them to LF, or {}",
+                                   snippet(f), label, kSkipHint));
+    } else if (const char other = other_separator(f); other != 0) {
+      bad_row(col + 1, fmt::format("found '{}' in column {}, expected a number: this row is "
+                                   "separated by '{}', the file by '{}' (from its first data "
+                                   "row); use one separator throughout, or {}",
+                                   snippet(f), label, other == '\t' ? "\\t" : std::string(1, other),
+                                   info.separator == '\t'  ? "\\t"
+                                   : info.separator == ' ' ? "spaces"
+                                                           : std::string(1, info.separator),
+                                   kSkipHint));
+    } else if (st == NumStatus::kEmpty) {
       bad_row(col + 1, fmt::format("found an empty field in column {}, expected a number; {}",
                                    label, kSkipHint));
     } else if (st == NumStatus::kNonFinite) {

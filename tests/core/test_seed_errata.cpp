@@ -325,9 +325,9 @@ TEST(SeedErrata, CovarianceUpdateFormsAgreeForUnitForgetting) {
   // And along a real run of the library's filter (which uses P - K a^T P, symmetrised).
   const EllipsoidData d = axis_aligned_data(200);
   Rls rls;
+  for (const auto& x : d.raw) rls.update(x);  // the normalisation is fixed after 16 samples
   Matrix6d p = 1000.0 * Matrix6d::Identity();
   for (const auto& x : d.raw) {
-    rls.update(x);
     Vector6d a;
     double b;
     Rls::regressor(((x - rls.center()) / rls.scale()).eval(), &a, &b);

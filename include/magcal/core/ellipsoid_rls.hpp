@@ -17,11 +17,17 @@
 //
 // Normalisation: raw counts of several thousand make x^2 of order 1e7 and P(0) = 1000 I
 // meaningless. The calibrator works on x_n = (x - center) / scale. Unless Settings gives them,
-// center is the first sample and scale its norm (bounded below by 1e-30): a streaming estimator
-// cannot see the data's mean in advance, the first sample lies on the ellipsoid, and its norm
-// bounds the distance of the others (|x - x0| <= 2 |b| + 2 R). Model kind: kDiagonal.
+// they come from the first 16 samples, held in a fixed array and then replayed: center is the
+// first sample (it lies on the ellipsoid) and scale the largest distance of the others from it
+// (about the field's size when the device moves). A start that barely moves (that distance below
+// 1e-6 of the first sample's norm) falls back to the first sample's norm, which bounds the
+// distance of all others (|x - x0| <= 2 |b| + 2 R). The norm alone would be wrong when the hard
+// iron dwarfs the field (1e6 counts against 100: the data would be 1e-4 in size and the prior
+// P(0) would outweigh them). Fewer than 16 samples: result() normalises on those seen.
+// Model kind: kDiagonal.
 #pragma once
 
+#include <array>
 #include <cstddef>
 
 #include "magcal/core/calibration.hpp"
@@ -69,7 +75,14 @@ class EllipsoidRls {
   /// The seed's regressor a(k) and target b(k) for a sample in normalised units.
   static void regressor(const Vector3<Scalar>& x_n, Vector6* a, Scalar* b);
 
+  /// Samples held before the normalisation is fixed (then replayed).
+  static constexpr int kPendingSamples = 16;
+
  private:
+  void start();                         // normalisation from pending_, then replay it
+  void step(const Vector3<Scalar>& x);  // one RLS step, normalisation fixed
+  std::array<Vector3<Scalar>, kPendingSamples> pending_;
+  int pending_n_ = 0;
   Settings settings_;
   Vector6 c_;
   Matrix6 p_;

@@ -1,0 +1,25 @@
+# libFuzzer targets for the readers (MAGCAL_BUILD_FUZZERS=ON, clang only; scripts/fuzz.sh builds
+# and runs them; docs/reliability.md). Each target compiles its reader's source itself with the
+# fuzzer's coverage instrumentation and ASan + UBSan; the core it includes is header-only here.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "MAGCAL_BUILD_FUZZERS needs clang (libFuzzer): configure with "
+                      "-DCMAKE_CXX_COMPILER=clang++")
+endif()
+if(NOT MAGCAL_BUILD_DESKTOP)
+  message(FATAL_ERROR "MAGCAL_BUILD_FUZZERS needs MAGCAL_BUILD_DESKTOP=ON (the readers)")
+endif()
+
+set(_magcal_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+                       -fno-omit-frame-pointer)
+
+function(magcal_add_fuzzer name reader_source)
+  add_executable(${name} ${name}.cpp ${PROJECT_SOURCE_DIR}/${reader_source})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PRIVATE Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
+  target_compile_features(${name} PRIVATE cxx_std_20)
+  target_compile_options(${name} PRIVATE ${_magcal_fuzz_flags})
+  target_link_options(${name} PRIVATE ${_magcal_fuzz_flags})
+endfunction()
+
+magcal_add_fuzzer(fuzz_sample_reader src/io/sample_reader.cpp)
+magcal_add_fuzzer(fuzz_calibration_json src/io/calibration_json.cpp)
