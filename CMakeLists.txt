@@ -24,9 +24,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 set(MAGCAL_CORE_SOURCES
     src/core/minmax.cpp
     src/core/sphere_fit.cpp
+    src/core/circle_fit.cpp
     src/core/ellipsoid_rls.cpp
     src/core/ellipsoid_fit.cpp
     src/core/ml_fit.cpp
+    src/core/crb.cpp
     src/core/model_selection.cpp
     src/core/geomag.cpp
     src/core/alignment.cpp)
@@ -68,7 +70,10 @@ if(MAGCAL_BUILD_DESKTOP)
               src/io/sample_reader.cpp
               src/io/calibration_json.cpp
               src/io/atomic_file.cpp
-              src/io/simulate.cpp)
+              src/io/simulate.cpp
+              src/io/bounded_samples.cpp
+              src/io/svg_plot.cpp
+              src/io/html_report.cpp)
   add_library(magcal::io ALIAS magcal_io)
   set_target_properties(magcal_io PROPERTIES EXPORT_NAME io OUTPUT_NAME magcal_io)
   target_include_directories(magcal_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -84,7 +89,10 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/field_command.cpp
                  src/cli/heading_command.cpp
                  src/cli/simulate_command.cpp
+                 src/cli/report_command.cpp
+                 src/cli/load_samples.cpp
                  src/cli/methods.cpp
+                 src/cli/quality.cpp
                  src/cli/geomag_options.cpp
                  src/cli/coverage_report.cpp)
   target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
@@ -100,6 +108,12 @@ endif()
 option(MAGCAL_BUILD_EXAMPLES "Build the examples" ${MAGCAL_MASTER_PROJECT})
 if(MAGCAL_BUILD_EXAMPLES)
   add_subdirectory(examples)
+endif()
+
+# libFuzzer targets for the readers (clang only; scripts/fuzz.sh), see docs/reliability.md.
+option(MAGCAL_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
+if(MAGCAL_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 if(MAGCAL_BUILD_BENCH AND MAGCAL_BUILD_DESKTOP)

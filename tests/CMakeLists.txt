@@ -17,12 +17,14 @@ magcal_add_test(test_core
   core/test_ellipsoid_rls.cpp
   core/test_ellipsoid_fit.cpp
   core/test_ml_fit.cpp
+  core/test_crb.cpp
   core/test_model_selection.cpp
   core/test_seed_errata.cpp
   core/test_geomag.cpp
   core/test_heading.cpp
   core/test_alignment.cpp
-  core/test_coverage.cpp)
+  core/test_coverage.cpp
+  core/test_numeric_scales.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The firmware-tier contract, part 1: the core compiles with exceptions and RTTI off, warnings as
@@ -50,8 +52,17 @@ if(MAGCAL_BUILD_DESKTOP)
     io/test_sample_reader.cpp
     io/test_calibration_json.cpp
     io/test_atomic_file.cpp
-    io/test_simulate.cpp)
+    io/test_simulate.cpp
+    io/test_html_report.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
+
+  # Issue 4 in the core; uses magcal::io's simulator for the figure-8 motion.
+  magcal_add_test(test_quality core/test_quality.cpp)
+  target_link_libraries(test_quality PRIVATE magcal::io magcal::core)
+
+  magcal_add_test(test_quality_cli cli/test_quality_cli.cpp)
+  target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  add_dependencies(test_quality_cli magcal)
 
   magcal_add_test(test_recordings core/test_recordings.cpp)
   target_link_libraries(test_recordings PRIVATE magcal::io magcal::core)
@@ -59,6 +70,74 @@ if(MAGCAL_BUILD_DESKTOP)
   magcal_add_test(test_cli cli/test_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_cli magcal)
+
+  magcal_add_test(test_report_cli cli/test_report_cli.cpp)
+  target_compile_definitions(test_report_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_link_libraries(test_report_cli PRIVATE nlohmann_json::nlohmann_json)
+  add_dependencies(test_report_cli magcal)
+
+  # The report in a real browser (headless Chromium over the DevTools pipe, report/check_report.py):
+  # it loads without console errors, draws every plot, fetches nothing. CI installs Chromium
+  # (scripts/setup.sh); without it these fail, unless MAGCAL_SKIP_BROWSER_TESTS=1 makes them skip.
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  set(_report_dir ${CMAKE_CURRENT_BINARY_DIR}/report)
+  file(MAKE_DIRECTORY ${_report_dir})
+  set(_check ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report/check_report.py)
+  set(_scatter --expect-plot raw-xy:1000 --expect-plot raw-yz:1000 --expect-plot raw-xz:1000
+               --expect-plot cal-xy:1000 --expect-plot cal-yz:1000 --expect-plot cal-xz:1000
+               --expect-plot residual-histogram:10 --expect-plot norm-series:200)
+  add_test(NAME report_render_bundled
+           COMMAND $<TARGET_FILE:magcal> report --quiet --units counts
+                   ${PROJECT_SOURCE_DIR}/data/qmc5883l-tumble/filtered_raw_data.csv
+                   -o ${_report_dir}/bundled.html)
+  add_test(NAME report_render_simulated
+           COMMAND sh -c "'$<TARGET_FILE:magcal>' simulate --samples 20000 --motion figure8 --outliers-percent 1 --seed 2 -o '${_report_dir}/sim.csv' && '$<TARGET_FILE:magcal>' report --quiet '${_report_dir}/sim.csv' -o '${_report_dir}/sim.html'")
+  set_tests_properties(report_render_bundled PROPERTIES FIXTURES_SETUP report_bundled)
+  set_tests_properties(report_render_simulated PROPERTIES FIXTURES_SETUP report_simulated)
+  add_test(NAME report_browser_bundled
+           COMMAND ${_check} ${_report_dir}/bundled.html ${_scatter} --expect-plot coverage:100
+                   --screenshot ${_report_dir}/bundled.png)
+  set_tests_properties(report_browser_bundled PROPERTIES FIXTURES_REQUIRED report_bundled)
+  add_test(NAME report_browser_simulated
+           COMMAND ${_check} ${_report_dir}/sim.html ${_scatter} --expect-plot coverage:100
+                   --expect-plot heading-series:1000 --expect-plot heading-difference:200)
+  set_tests_properties(report_browser_simulated PROPERTIES FIXTURES_REQUIRED report_simulated)
+  # The check can fail: a page with an external image, a console error and an exception.
+  add_test(NAME report_browser_detects_failures
+           COMMAND ${_check} ${CMAKE_CURRENT_SOURCE_DIR}/report/bad_page.html
+                   --expect-failures console,exception,network)
+  # ... and a fetch the page's Content-Security-Policy blocks is still reported.
+  add_test(NAME report_browser_detects_csp_blocked_fetch
+           COMMAND ${_check} ${CMAKE_CURRENT_SOURCE_DIR}/report/csp_blocked_page.html
+                   --expect-failures console)
+  set_tests_properties(report_browser_bundled report_browser_simulated
+                       report_browser_detects_failures report_browser_detects_csp_blocked_fetch
+                       PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS browser)
+
+  # The bad-input catalogue (tests/bad_input/cases.tsv) and pipes, against the executable.
+  magcal_add_test(test_bad_input cli/test_bad_input.cpp)
+  target_compile_definitions(test_bad_input PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
+                             MAGCAL_BAD_INPUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_input")
+  add_dependencies(test_bad_input magcal)
+  # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
+  # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
+  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
+    add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
+                                     ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+    target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
+  endforeach()
+  add_test(NAME replay_fuzz_sample_reader
+           COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
+  add_test(NAME replay_fuzz_calibration_json
+           COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_calibration_json)
+
+  magcal_add_test(test_faults cli/test_faults.cpp)
+  target_compile_definitions(test_faults PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  add_dependencies(test_faults magcal)
 endif()
 
 # The build contract: an installed magcal is usable from another project through find_package.

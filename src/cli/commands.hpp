@@ -13,6 +13,7 @@ enum ExitCode : int {
   kExitInput = 3,     ///< unreadable input: file, row, header, calibration JSON
   kExitRefused = 4,   ///< the data cannot support the requested calibration
   kExitOutput = 5,    ///< an output could not be written (previous file left untouched)
+  kExitPoor = 6,      ///< fit: fitted, but the verdict is poor (output only with --accept-poor)
 };
 
 /// Registers `fit`; its callback stores the command's exit code in *exit_code.
@@ -25,5 +26,7 @@ void add_field_command(CLI::App& app, int* exit_code);
 void add_heading_command(CLI::App& app, int* exit_code);
 /// Registers `simulate` (synthetic recordings with a known truth).
 void add_simulate_command(CLI::App& app, int* exit_code);
+/// Registers `report` (the HTML report with plots).
+void add_report_command(CLI::App& app, int* exit_code);
 
 }  // namespace magcal::cli

@@ -18,10 +18,13 @@
 #include "magcal/core/coverage.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/io/atomic_file.hpp"
+#include "magcal/io/bounded_samples.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/input_error.hpp"
 #include "magcal/io/sample_reader.hpp"
 #include "methods.hpp"
+#include "quality.hpp"
+#include "report_command.hpp"
 
 namespace magcal::cli {
 namespace {
@@ -39,7 +42,66 @@ struct FitArgs {
   bool json = false;
   bool compare = false;
   bool quiet = false;
+  std::string rows;           ///< FIRST:LAST, 1-based sample rows
+  std::optional<double> dip;  ///< for the predicted heading error
+  bool accept_poor = false;
+  std::string report;  ///< HTML report path
+  std::size_t max_samples = 0;  ///< 0 = keep every row in memory
 };
+
+// --rows FIRST:LAST (1-based sample rows, inclusive; either side may be empty).
+struct RowRange {
+  std::size_t first = 1, last = SIZE_MAX;
+};
+
+RowRange parse_rows(const std::string& spec) {
+  RowRange r;
+  if (spec.empty()) return r;
+  const auto colon = spec.find(':');
+  if (colon == std::string::npos)
+    throw std::invalid_argument(
+        fmt::format("--rows '{}': expected FIRST:LAST (1-based sample rows, e.g. 100:2500)", spec));
+  auto number = [&](const std::string& t, std::size_t dflt) -> std::size_t {
+    if (t.empty()) return dflt;
+    std::size_t pos = 0;
+    unsigned long long v = 0;
+    try {
+      v = std::stoull(t, &pos);
+    } catch (const std::exception&) {
+      pos = 0;
+    }
+    if (pos != t.size() || v == 0)
+      throw std::invalid_argument(
+          fmt::format("--rows '{}': '{}' is not a row number (1, 2, ...)", spec, t));
+    return static_cast<std::size_t>(v);
+  };
+  r.first = number(spec.substr(0, colon), 1);
+  r.last = number(spec.substr(colon + 1), SIZE_MAX);
+  if (r.first > r.last)
+    throw std::invalid_argument(fmt::format("--rows {}: FIRST must not exceed LAST", spec));
+  return r;
+}
+
+// The range is within an input of `rows` sample rows.
+void check_rows(const std::string& spec, const RowRange& r, std::size_t rows) {
+  if (!spec.empty() && r.first > rows)
+    throw std::invalid_argument(fmt::format(
+        "--rows {}: the input has {} sample rows; give FIRST <= LAST within them", spec, rows));
+}
+
+// Keeps the rows of the range in samples and accel (those read whole).
+void select_rows(const std::string& spec, const RowRange& r, std::vector<Eigen::Vector3d>* samples,
+                 std::vector<Eigen::Vector3d>* accel) {
+  check_rows(spec, r, samples->size());
+  const std::size_t end = std::min(r.last, samples->size());
+  auto cut = [&](std::vector<Eigen::Vector3d>* v) {
+    if (v->empty()) return;
+    v->erase(v->begin() + static_cast<std::ptrdiff_t>(end), v->end());
+    v->erase(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(r.first - 1));
+  };
+  cut(samples);
+  cut(accel);
+}
 
 io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
                                   const std::array<std::string, 3>& columns,
@@ -93,6 +155,31 @@ void print_text(const io::CalibrationRecord& rec, const MethodRun& run,
   }
   fmt::print("samples         {}\n", q.samples);
   fmt::print("iterations      {}, status {}\n", q.iterations, q.status);
+}
+
+void print_quality(const Assessment& as, const MethodRun& run) {
+  if (run.loss != core::RobustLoss::kNone)
+    fmt::print("outliers        {} rejected (robust loss {}, sigma {:.4g}, |r| > {:.4g})\n",
+               as.outliers.count, core::to_string(run.loss), run.loss_scale,
+               run.rejection_threshold);
+  if (!as.outliers.ranges.empty()) {
+    std::string r;
+    for (std::size_t i = 0; i < as.outliers.ranges.size() && i < 8; ++i)
+      r += fmt::format("{}{}-{}", i ? ", " : "", as.outliers.ranges[i].first,
+                       as.outliers.ranges[i].second);
+    if (as.outliers.ranges.size() > 8)
+      r += fmt::format(", ... ({} ranges)", as.outliers.ranges.size());
+    fmt::print("                rows {}\n", r);
+  }
+  if (run.uncertainty && run.uncertainty->valid) {
+    const auto& u = run.uncertainty->hard_iron_sigma;
+    fmt::print("uncertainty     b 1-sigma [{:.3g}, {:.3g}, {:.3g}]", u.x(), u.y(), u.z());
+    if (as.heading_sigma_deg)
+      fmt::print(", heading {:.3f} deg RMS at dip {:.0f} deg", *as.heading_sigma_deg, as.dip_deg);
+    fmt::print("\n");
+  }
+  fmt::print("verdict         {}\n", as.verdict.rating);
+  for (const auto& r : as.verdict.reasons) fmt::print("                - {}\n", r);
 }
 
 void print_compare(std::span<const Eigen::Vector3d> samples, const FitArgs& a) {
@@ -218,6 +305,7 @@ int run_fit(FitArgs a) {
     return kExitUsage;
   }
   std::optional<double> model_field;  // the geomagnetic model's F, in --units
+  std::optional<double> model_dip;    // its inclination, degrees
   if (!a.location.empty() || !a.date.empty()) {
     static const std::map<std::string, double> per_nt = {
         {"nT", 1.0}, {"uT", 1e-3}, {"mT", 1e-6}, {"T", 1e-9}, {"gauss", 1e-5}, {"mG", 1e-2}};
@@ -229,6 +317,7 @@ int run_fit(FitArgs a) {
       const core::FieldResult f =
           local_field("fit", parse_location(a.location), a.date, a.geomag_model);
       model_field = f.value.f_nt * per_nt.at(a.units);
+      model_dip = f.value.inclination_deg;
       a.field_strength = *model_field;
       if (!a.quiet)
         fmt::print(stderr, "magcal fit: field strength {:.6g} {} from {} at {} on {}\n",
@@ -250,6 +339,13 @@ int run_fit(FitArgs a) {
     }
     a.settings.field_strength = a.field_strength;
   }
+  if (a.max_samples > 0 && a.max_samples < 100) {
+    fmt::print(stderr,
+               "magcal fit: error: --max-samples must be 0 (keep all) or at least 100 (one per "
+               "direction cell), got {}\n",
+               a.max_samples);
+    return kExitUsage;
+  }
   if (!(a.settings.forgetting_factor > 0 && a.settings.forgetting_factor <= 1)) {
     fmt::print(stderr, "magcal fit: error: --forgetting-factor must be in (0, 1], got {}\n",
                a.settings.forgetting_factor);
@@ -259,23 +355,57 @@ int run_fit(FitArgs a) {
   std::vector<Eigen::Vector3d> samples, accel;  // accel only with --align
   io::ReaderInfo info;
   std::array<std::string, 3> columns;
+  RowRange range;
+  std::optional<MethodRun> streamed;   // minmax / ellipsoid-rls, fed every row while reading
+  std::vector<std::size_t> kept_rows;  // rows of a --max-samples selection (else empty)
+  std::size_t rows_read = 0;
   try {
+    range = parse_rows(a.rows);
     if (a.sensor == "accel") {
       samples = read_accelerometer(a, ro, &info, &columns);
+      select_rows(a.rows, range, &samples, &accel);
     } else if (a.align) {
       samples = read_both(a, ro, &accel, &info);
       columns = info.mag_column_names;
+      select_rows(a.rows, range, &samples, &accel);
     } else {
-      samples = io::read_magnetometer(a.in.file, ro, &info);
+      // Streamed: the rows of --rows only, at most --max-samples of them kept (a
+      // coverage-balanced selection beyond that), the streaming methods updated on every row.
+      io::SampleReader reader(a.in.file, ro);
+      io::BoundedSampleSet set(a.max_samples);
+      StreamingFit stream(a.method, a.settings);
+      io::Row row;
+      while (reader.next(row)) {
+        ++rows_read;
+        if (rows_read < range.first) continue;
+        if (rows_read > range.last) break;
+        set.add(row.mag);
+        if (stream.active()) stream.update(row.mag);
+      }
+      info = reader.info();
       columns = info.mag_column_names;
+      check_rows(a.rows, range, rows_read);
+      if (set.thinned()) {
+        kept_rows = set.rows();
+        for (auto& r : kept_rows) r += range.first - 1;
+        if (!a.quiet)
+          fmt::print(stderr,
+                     "magcal fit: note: {} rows read; kept a coverage-balanced selection of {} "
+                     "(--max-samples){}\n",
+                     set.seen(), set.samples().size(),
+                     stream.active() ? fmt::format("; {} saw every row", a.method) : "");
+      }
+      samples = std::move(set.samples());
+      if (stream.active()) streamed = stream.result();
     }
   } catch (const io::InputError& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitInput;
-  } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns
+  } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns or --rows
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitUsage;
   }
+  const std::size_t first_row = range.first;
   const std::string display = a.in.display_name();
   if (!a.quiet) {
     fmt::print(stderr, "magcal fit: read {} {} samples from {} (columns {}, {}, {}", samples.size(),
@@ -287,6 +417,8 @@ int run_fit(FitArgs a) {
     if (info.bad_rows_skipped > 0)
       fmt::print(stderr, "; skipped {} unreadable row{} (first at line {})", info.bad_rows_skipped,
                  info.bad_rows_skipped == 1 ? "" : "s", info.first_bad_line);
+    if (!a.rows.empty())
+      fmt::print(stderr, "; kept rows {} to {}", first_row, first_row + samples.size() - 1);
     fmt::print(stderr, ")\n");
   }
   const std::span<const Eigen::Vector3d> span(samples);
@@ -296,8 +428,17 @@ int run_fit(FitArgs a) {
       print_compare(span, a);
       return kExitOk;
     }
-    MethodRun run = run_method(a.method, span, a.settings);
-    if (a.sensor == "accel" && !a.settings.field_strength && core::usable(run.status)) {
+    CheckedFit checked = fit_checked(span, a.method, a.settings, a.sensor == "mag", display,
+                                     streamed ? &*streamed : nullptr);
+    if (!checked.warning.empty()) fmt::print(stderr, "magcal fit: warning: {}\n", checked.warning);
+    if (!checked.refusal.empty()) {
+      fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", checked.refusal_kind, display,
+                 checked.refusal);
+      return kExitRefused;
+    }
+    MethodRun& run = checked.run;
+    Assessment& assess = checked.assess;
+    if (a.sensor == "accel" && !a.settings.field_strength) {
       // |a| = g. Without --field-strength: standard gravity, or 1 when the data are in g, judged
       // from the fit's own scale.
       const bool in_g = run.fitted_field_strength > 0.5 && run.fitted_field_strength < 2.0;
@@ -307,11 +448,6 @@ int run_fit(FitArgs a) {
         fmt::print(stderr,
                    "magcal fit: accelerometer: |a| = {} ({}); --field-strength G to change\n", g,
                    in_g ? "the data are in g" : "standard gravity, m/s^2");
-    }
-    if (!core::usable(run.status)) {
-      fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", core::to_string(run.status), display,
-                 refusal_reason(run, samples.size()));
-      return kExitRefused;
     }
     if (run.status == core::FitStatus::kMaxIterations)
       fmt::print(stderr,
@@ -338,8 +474,32 @@ int run_fit(FitArgs a) {
     for (const auto& x : span) coverage.update(run.calibration.apply(x));
     io::CalibrationRecord rec =
         make_record(run, span, columns, display, ro.axes, a.sensor, coverage);
+    if (run.circle) rec.quality.coverage_percent.reset();  // directions of a circle: see plane
     if (a.align && !add_alignment(&rec, span, accel, !a.quiet)) return kExitRefused;
-    if (!a.output.empty()) {
+
+    // Quality: outliers, uncertainty, verdict (docs/quality.md).
+    assess_quality(&checked, span, first_row,
+                   a.dip       ? *a.dip
+                   : model_dip ? *model_dip
+                               : 60.0,
+                   rec.quality.residual_std_percent, rec.quality.coverage_percent,
+                   a.sensor == "mag", kept_rows);
+    rec.quality.extra = quality_json(assess, run);
+    const bool poor = assess.verdict.rating == "poor";
+
+    if (!a.report.empty()) {
+      io::ReportInput ri = report_input_from_record(rec, span, display);
+      ri.coverage = coverage;
+      if (!assess.outliers.rejected.empty()) ri.rejected = assess.outliers.rejected;
+      try {
+        io::write_report(a.report, ri);
+      } catch (const std::runtime_error& e) {
+        fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+        return kExitOutput;
+      }
+    }
+    const bool write = !a.output.empty() && (!poor || a.accept_poor);
+    if (write) {
       try {
         io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
       } catch (const std::runtime_error& e) {
@@ -351,7 +511,18 @@ int run_fit(FitArgs a) {
       fmt::print("{}\n", io::to_json_string(rec));
     } else {
       print_text(rec, run, coverage);
-      if (!a.output.empty()) fmt::print("written to      {}\n", a.output);
+      print_quality(assess, run);
+      if (write) fmt::print("written to      {}\n", a.output);
+    }
+    if (poor) {
+      fmt::print(stderr, "magcal fit: verdict poor: {}: {}\n", display,
+                 assess.verdict.reasons.front());
+      if (!a.output.empty() && !a.accept_poor)
+        fmt::print(stderr,
+                   "magcal fit: {} not written: the calibration is poor (pass --accept-poor to "
+                   "write it anyway)\n",
+                   a.output);
+      return kExitPoor;
     }
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
@@ -374,15 +545,20 @@ void add_fit_command(CLI::App& app, int* exit_code) {
       "ellipsoid (algebraic, full soft iron), ellipsoid-rls (the seed's recursive least\n"
       "squares, axis-aligned), sphere-newton (hard iron only, Gauss-Newton), minmax (per-axis\n"
       "extremes). Exit codes: 0 ok, 2 usage, 3 bad input, 4 refused (data cannot support the\n"
-      "fit; the message says why), 5 output not written.");
+      "fit; the message says why), 5 output not written, 6 fitted but the verdict is poor\n"
+      "(the output is written only with --accept-poor).\n\n"
+      "Quality: the report lists coverage, rejected samples (robust loss), the 1-sigma\n"
+      "uncertainty of b and W, the predicted heading error and a verdict (good, acceptable,\n"
+      "poor) with its reasons (docs/quality.md).");
   add_input_options(cmd, &args->in);
   cmd->add_option("-m,--method", args->method, "Fitting method")
       ->check(CLI::IsMember(method_names()))
       ->capture_default_str();
   cmd->add_option("--model", args->settings.model,
-                  "ml model: auto (smallest model the data support, by BIC), offset (W = I),\n"
-                  "diagonal, full (symmetric 3x3)")
-      ->check(CLI::IsMember({"auto", "offset", "diagonal", "full"}))
+                  "ml model: auto (smallest model the data support, by BIC; planar data fall\n"
+                  "back to offset-2d), offset (W = I), diagonal, full (symmetric 3x3), offset-2d\n"
+                  "(circle fit in the rotation plane, for a device that only turns level)")
+      ->check(CLI::IsMember({"auto", "offset", "diagonal", "full", "offset-2d"}))
       ->capture_default_str();
   cmd->add_option("-F,--field-strength", args->field_strength,
                   "Scale W so that |m_cal| = F (e.g. 50 for uT, 1 for unit vectors); default:\n"
@@ -422,6 +598,26 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--units", args->units, "Units of the model's field strength")
       ->check(CLI::IsMember({"nT", "uT", "mT", "T", "gauss", "mG"}))
       ->capture_default_str();
+  cmd->add_option("--robust", args->settings.robust,
+                  "ml: robust loss against disturbed samples: auto (Cauchy when more than 0.5 %\n"
+                  "of the samples lie beyond 5 sigma), none, huber, cauchy")
+      ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
+      ->capture_default_str();
+  cmd->add_option("--rows", args->rows,
+                  "FIRST:LAST: fit only these sample rows (1-based, inclusive; either side may be\n"
+                  "empty), e.g. a window before or after a disturbance");
+  cmd->add_option("--max-samples", args->max_samples,
+                  "Bounded memory: keep at most N samples (a coverage-balanced selection once\n"
+                  "the input has more rows; minmax and ellipsoid-rls still see every row);\n"
+                  "0 = keep all (default). About 40 bytes per kept sample")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--dip", args->dip,
+                  "Inclination (deg) for the predicted heading error; default: from --location\n"
+                  "and --date, else 60");
+  cmd->add_flag("--accept-poor", args->accept_poor,
+                "Write -o even when the verdict is poor (the exit code is still 6)");
+  cmd->add_option("--report", args->report,
+                  "Also write an HTML report with plots (self-contained; docs/report.md)");
   cmd->add_flag("--json", args->json, "Print the calibration as JSON instead of text");
   cmd->add_flag("--compare", args->compare, "Run every method and print a comparison table");
   cmd->add_flag("-q,--quiet", args->quiet, "No notices on standard error");

@@ -17,7 +17,8 @@ int main(int argc, char** argv) {
       "  magcal fit data.csv --compare        every method side by side\n"
       "  magcal fit data.csv -o cal.json      save the calibration (written atomically)\n"
       "  magcal apply -c cal.json data.csv    calibrated samples as CSV\n"
-      "  magcal heading -c cal.json data.csv  tilt-compensated compass heading as CSV\n\n"
+      "  magcal heading -c cal.json data.csv  tilt-compensated compass heading as CSV\n"
+      "  magcal report data.csv -o report.html  an HTML page with the plots\n\n"
       "Model: m_cal = W (m_raw - b), b subtracted, W symmetric positive definite, det(W) = 1\n"
       "unless --field-strength rescales it. Run 'magcal SUBCOMMAND --help' for details.",
       "magcal"};
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
   magcal::cli::add_field_command(app, &exit_code);
   magcal::cli::add_heading_command(app, &exit_code);
   magcal::cli::add_simulate_command(app, &exit_code);
+  magcal::cli::add_report_command(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

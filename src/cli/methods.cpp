@@ -5,8 +5,6 @@
 #include <stdexcept>
 
 #include "magcal/core/ellipsoid_fit.hpp"
-#include "magcal/core/ellipsoid_rls.hpp"
-#include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
 #include "magcal/core/sphere_fit.hpp"
@@ -25,12 +23,51 @@ const std::vector<std::string>& method_names() {
 
 namespace {
 
+core::RobustLoss parse_robust(const std::string& r) {
+  if (r == "auto") return core::RobustLoss::kAuto;
+  if (r == "none") return core::RobustLoss::kNone;
+  if (r == "huber") return core::RobustLoss::kHuber;
+  if (r == "cauchy") return core::RobustLoss::kCauchy;
+  throw std::invalid_argument(
+      fmt::format("unknown robust loss '{}': expected auto, none, huber or cauchy", r));
+}
+
+// The ML summary's figures in the run.
+void take_ml(const core::MlFitSummary<double>& r, MethodRun* run) {
+  run->calibration = r.calibration;
+  run->status = r.status;
+  run->iterations = r.iterations;
+  run->loss = r.loss;
+  run->loss_scale = r.loss_scale;
+  run->rejection_threshold = r.rejection_threshold;
+  if (core::usable(r.status)) run->uncertainty = r.uncertainty;
+}
+
+MethodRun run_circle(std::span<const Eigen::Vector3d> samples) {
+  MethodRun run;
+  run.method = "ml";
+  const auto c = core::fit_circle<double>(samples);
+  run.status = c.status;
+  run.iterations = c.iterations;
+  if (core::usable(c.status)) {
+    run.calibration = c.as_calibration();
+    run.circle = c;
+    run.extra["plane"] = {{"normal", {c.normal.x(), c.normal.y(), c.normal.z()}},
+                          {"angle_coverage_percent", c.angle_coverage_percent},
+                          {"out_of_plane_rms", c.out_of_plane_rms}};
+    run.note =
+        "offset-2d: circle fit in the rotation plane; valid for heading only while the device "
+        "turns in that plane (the offset along its normal includes the vertical field)";
+  }
+  return run;
+}
+
 ModelKind parse_model(const std::string& m) {
   if (m == "offset") return ModelKind::kOffset;
   if (m == "diagonal") return ModelKind::kDiagonal;
   if (m == "full") return ModelKind::kFull;
   throw std::invalid_argument(
-      fmt::format("unknown model '{}': expected auto, offset, diagonal or full", m));
+      fmt::format("unknown model '{}': expected auto, offset, diagonal, full or offset-2d", m));
 }
 
 MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s) {
@@ -39,14 +76,13 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
   o.runner = threads.get();
   if (s.max_iterations > 0) o.max_iterations = s.max_iterations;
   if (s.tolerance > 0) o.step_tolerance = s.tolerance;
+  o.loss = parse_robust(s.robust);
+  if (s.model == "offset-2d") return run_circle(samples);
   MethodRun run;
   run.method = "ml";
   if (s.model != "auto") {
     o.model = parse_model(s.model);
-    const auto r = core::fit_ml(samples, o);
-    run.calibration = r.calibration;
-    run.status = r.status;
-    run.iterations = r.iterations;
+    take_ml(core::fit_ml(samples, o), &run);
     return run;
   }
   const auto sel = core::fit_ml_auto(samples, o);
@@ -57,10 +93,7 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
       if (!core::usable(f.status)) run.status = f.status;
     return run;
   }
-  const auto& best = sel.best();
-  run.calibration = best.calibration;
-  run.status = best.status;
-  run.iterations = best.iterations;
+  take_ml(sel.best(), &run);
   nlohmann::json bic = nlohmann::json::object();
   std::string parts;
   for (int m = 0; m < 3; ++m) {
@@ -85,18 +118,29 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
 
 }  // namespace
 
+namespace {
+
+// The fitted F, then --field-strength.
+MethodRun finish(MethodRun run, const FitSettings& s) {
+  run.fitted_field_strength = run.calibration.field_strength;
+  if (core::usable(run.status) && s.field_strength &&
+      !(s.fix_radius && run.method == "sphere-newton"))
+    run.calibration = run.calibration.rescaled_to(*s.field_strength);
+  return run;
+}
+
+}  // namespace
+
 MethodRun run_method(const std::string& method, std::span<const Eigen::Vector3d> samples,
                      const FitSettings& s) {
   MethodRun run;
   run.method = method;
   if (method == "ml") {
     run = run_ml(samples, s);
-  } else if (method == "minmax") {
-    core::MinMaxCalibrator<double> mm;
-    for (const auto& x : samples) mm.update(x);
-    const auto r = mm.result();
-    run.calibration = r.calibration;
-    run.status = r.status;
+  } else if (method == "minmax" || method == "ellipsoid-rls") {
+    StreamingFit fit(method, s);
+    for (const auto& x : samples) fit.update(x);
+    return fit.result();
   } else if (method == "sphere-newton") {
     core::SphereFitOptions<double> o;
     if (s.max_iterations > 0) o.max_iterations = s.max_iterations;
@@ -111,14 +155,6 @@ MethodRun run_method(const std::string& method, std::span<const Eigen::Vector3d>
     run.calibration = r.calibration;
     run.status = r.status;
     run.iterations = r.iterations;
-  } else if (method == "ellipsoid-rls") {
-    core::EllipsoidRls<double>::Settings settings;
-    settings.forgetting_factor = s.forgetting_factor;
-    core::EllipsoidRls<double> rls(settings);
-    for (const auto& x : samples) rls.update(x);
-    const auto r = rls.result();
-    run.calibration = r.calibration;
-    run.status = r.status;
   } else if (method == "ellipsoid") {
     const auto r = core::fit_ellipsoid(samples);
     run.calibration = r.calibration;
@@ -132,10 +168,39 @@ MethodRun run_method(const std::string& method, std::span<const Eigen::Vector3d>
         "unknown method '{}': expected one of minmax, sphere-newton, ellipsoid-rls, ellipsoid, ml",
         method));
   }
-  run.fitted_field_strength = run.calibration.field_strength;
-  if (core::usable(run.status) && s.field_strength && !(s.fix_radius && method == "sphere-newton"))
-    run.calibration = run.calibration.rescaled_to(*s.field_strength);
-  return run;
+  return finish(std::move(run), s);
+}
+
+StreamingFit::StreamingFit(const std::string& method, const FitSettings& settings)
+    : method_(method),
+      settings_(settings),
+      active_(method == "minmax" || method == "ellipsoid-rls"),
+      rls_([&] {
+        core::EllipsoidRls<double>::Settings r;
+        r.forgetting_factor = settings.forgetting_factor;
+        return r;
+      }()) {}
+
+void StreamingFit::update(const Eigen::Vector3d& x) {
+  if (method_ == "minmax")
+    minmax_.update(x);
+  else if (method_ == "ellipsoid-rls")
+    rls_.update(x);
+}
+
+MethodRun StreamingFit::result() const {
+  MethodRun run;
+  run.method = method_;
+  if (method_ == "minmax") {
+    const auto r = minmax_.result();
+    run.calibration = r.calibration;
+    run.status = r.status;
+  } else {
+    const auto r = rls_.result();
+    run.calibration = r.calibration;
+    run.status = r.status;
+  }
+  return finish(std::move(run), settings_);
 }
 
 std::string refusal_reason(const MethodRun& run, std::size_t samples) {

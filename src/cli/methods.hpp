@@ -9,6 +9,10 @@
 #include <vector>
 
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/circle_fit.hpp"
+#include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/minmax.hpp"
+#include "magcal/core/ml_fit.hpp"
 #include "magcal/core/types.hpp"
 
 namespace magcal::cli {
@@ -17,7 +21,8 @@ namespace magcal::cli {
 const std::vector<std::string>& method_names();
 
 struct FitSettings {
-  std::string model = "auto";            ///< ml only: auto, offset, diagonal, full
+  std::string model = "auto";            ///< ml only: auto, offset, diagonal, full, offset-2d
+  std::string robust = "auto";           ///< ml only: auto, none, huber, cauchy (core::RobustLoss)
   std::optional<double> field_strength;  ///< rescale W so |m_cal| = F
   bool fix_radius = false;               ///< sphere-newton: R fixed at field_strength
   int max_iterations = 0;                ///< 0 = the method's default
@@ -33,6 +38,32 @@ struct MethodRun {
   double fitted_field_strength = 0;  ///< F before any --field-strength rescaling (det W = 1)
   std::string note;                  ///< e.g. why `auto` chose its model
   nlohmann::json extra = nlohmann::json::object();  ///< extra JSON keys (model selection)
+  // ml only:
+  std::optional<core::MlUncertainty<double>> uncertainty;
+  core::RobustLoss loss = core::RobustLoss::kNone;
+  double loss_scale = 0;           ///< robust sigma, input units
+  double rejection_threshold = 0;  ///< |geometric residual| above this is rejected; 0 = none
+  // model offset-2d only:
+  std::optional<core::CircleFitSummary<double>> circle;
+};
+
+/// The streaming methods (minmax, ellipsoid-rls), updated one sample at a time: `magcal fit` feeds
+/// them every row while reading, so that they see the whole stream even when --max-samples keeps
+/// only a selection of it in memory. For any other method active() is false.
+class StreamingFit {
+ public:
+  StreamingFit(const std::string& method, const FitSettings& settings);
+  bool active() const { return active_; }
+  void update(const Eigen::Vector3d& x);
+  /// The run as run_method() would return it on the same samples.
+  MethodRun result() const;
+
+ private:
+  std::string method_;
+  FitSettings settings_;
+  bool active_ = false;
+  core::MinMaxCalibrator<double> minmax_;
+  core::EllipsoidRls<double> rls_;
 };
 
 /// Runs one method. Throws std::invalid_argument for an unknown method or model name.

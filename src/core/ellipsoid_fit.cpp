@@ -39,8 +39,11 @@ bool quadric_to_ellipsoid(const Vector10d& v, Eigen::Vector3d* centre, Eigen::Ma
 
 }  // namespace
 
+// The fit over the samples whose |geometric residual| under *reference is at most max_residual
+// (all samples when reference is null).
 template <typename Scalar>
-EllipsoidFitSummary<Scalar> fit_ellipsoid(std::span<const Vector3<Scalar>> samples) {
+EllipsoidFitSummary<Scalar> fit(std::span<const Vector3<Scalar>> samples,
+                                const Calibration<Scalar>* reference, Scalar max_residual) {
   EllipsoidFitSummary<Scalar> s;
   s.samples = samples.size();
   if (samples.size() < 10) return s;
@@ -51,7 +54,10 @@ EllipsoidFitSummary<Scalar> fit_ellipsoid(std::span<const Vector3<Scalar>> sampl
   }
   // Always double: the 10x10 scatter holds fourth powers of the data.
   Matrix10d scatter = Matrix10d::Zero();
+  std::size_t used = 0;
   for (const auto& x : samples) {
+    if (reference && !(std::fabs(geometric_residual(*reference, x)) <= max_residual)) continue;
+    ++used;
     const Eigen::Vector3d xn = n.to_normalized(x).template cast<double>();
     Vector10d row;
     row << xn.x() * xn.x(), xn.y() * xn.y(), xn.z() * xn.z(), 2 * xn.y() * xn.z(),
@@ -59,6 +65,8 @@ EllipsoidFitSummary<Scalar> fit_ellipsoid(std::span<const Vector3<Scalar>> sampl
     scatter.template selfadjointView<Eigen::Lower>().rankUpdate(row);
   }
   scatter = scatter.template selfadjointView<Eigen::Lower>();
+  s.samples = used;
+  if (used < 10) return s;
 
   Eigen::SelfAdjointEigenSolver<Matrix10d> eig(scatter);
   if (eig.info() != Eigen::Success) {
@@ -127,6 +135,22 @@ EllipsoidFitSummary<Scalar> fit_ellipsoid(std::span<const Vector3<Scalar>> sampl
   return s;
 }
 
+template <typename Scalar>
+EllipsoidFitSummary<Scalar> fit_ellipsoid(std::span<const Vector3<Scalar>> samples) {
+  return fit<Scalar>(samples, nullptr, Scalar(0));
+}
+
+template <typename Scalar>
+EllipsoidFitSummary<Scalar> fit_ellipsoid_trimmed(std::span<const Vector3<Scalar>> samples,
+                                                  const Calibration<Scalar>& reference,
+                                                  Scalar max_residual) {
+  return fit<Scalar>(samples, &reference, max_residual);
+}
+
+template EllipsoidFitSummary<float> fit_ellipsoid_trimmed(std::span<const Vector3<float>>,
+                                                          const Calibration<float>&, float);
+template EllipsoidFitSummary<double> fit_ellipsoid_trimmed(std::span<const Vector3<double>>,
+                                                           const Calibration<double>&, double);
 template EllipsoidFitSummary<float> fit_ellipsoid(std::span<const Vector3<float>>);
 template EllipsoidFitSummary<double> fit_ellipsoid(std::span<const Vector3<double>>);
 

@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "linear_solve.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/normalization.hpp"
+#include "magcal/core/robust_scale.hpp"
 #include "magcal/core/sphere_fit.hpp"
 
 namespace magcal::core {
@@ -46,9 +48,37 @@ Eigen::Matrix<double, K, 1> shape_params(const Eigen::Matrix3d& m) {
 template <int K>
 struct Evaluation {
   static constexpr int N = 3 + K;
-  Eigen::Matrix<double, N, N> jtj;
-  Eigen::Matrix<double, N, 1> jtr;
-  double cost;  // 0.5 sum r^2
+  Eigen::Matrix<double, N, N> jtj;  // sum w_i J_i J_i^T (w_i = 1 without a robust loss)
+  Eigen::Matrix<double, N, 1> jtr;  // sum w_i J_i r_i
+  double cost;                      // sum rho(r_i); rho(r) = r^2 / 2 without a robust loss
+};
+
+// The robust loss with its threshold t = tuning * scale, normalised units (ml_fit.hpp).
+struct Loss {
+  RobustLoss kind = RobustLoss::kNone;
+  double t = 0;
+  // rho(r) and the IRLS weight rho'(r) / r.
+  double rho(double r, double* weight) const {
+    const double a = std::fabs(r);
+    switch (kind) {
+      case RobustLoss::kNone:
+      case RobustLoss::kAuto:  // resolved before any pass
+        break;
+      case RobustLoss::kHuber:
+        if (a > t) {
+          *weight = t / a;
+          return t * a - 0.5 * t * t;
+        }
+        break;
+      case RobustLoss::kCauchy: {
+        const double q = (r / t) * (r / t);
+        *weight = 1.0 / (1.0 + q);
+        return 0.5 * t * t * std::log1p(q);
+      }
+    }
+    *weight = 1.0;
+    return 0.5 * r * r;
+  }
 };
 
 // The derivative pattern of a scalar a^T E c over the symmetric basis matrices E of the shape
@@ -85,7 +115,7 @@ Eigen::Matrix<double, K, 1> sym_pattern(const Eigen::Vector3d& a, const Eigen::V
 //     dr = (d|y| - r dg) / g.
 template <typename Scalar, int K>
 void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
-                const Eigen::Matrix<double, 3 + K, 1>& theta, Evaluation<K>* e) {
+                const Eigen::Matrix<double, 3 + K, 1>& theta, const Loss& loss, Evaluation<K>* e) {
   constexpr int N = 3 + K;
   const Eigen::Vector3d b = theta.template head<3>();
   const Eigen::Matrix3d w = shape_matrix<K>(Eigen::Matrix<double, K, 1>(theta.template tail<K>()));
@@ -100,7 +130,8 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
   // last block are zero and add nothing.
   constexpr int kBlock = 16;
   Eigen::Matrix<double, N, kBlock> jb;
-  Eigen::Matrix<double, kBlock, 1> rb;
+  Eigen::Matrix<double, kBlock, 1> rb;  // sqrt(w) r
+  const bool weighted = loss.kind != RobustLoss::kNone;
   int filled = 0;
   double cost = 0;
   for (const auto& x : samples) {
@@ -123,8 +154,16 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
     j.template tail<K>() =
         (sym_pattern<K>(u, v) - r_g * (sym_pattern<K>(z, u) + inv_ny * sym_pattern<K>(p, v))) *
         inv_g;
-    rb(filled) = r;
-    cost += r * r;
+    if (weighted) {
+      double wgt = 1;
+      cost += loss.rho(r, &wgt);
+      const double sw = std::sqrt(wgt);
+      j *= sw;
+      rb(filled) = sw * r;
+    } else {
+      rb(filled) = r;
+      cost += 0.5 * r * r;
+    }
     if (++filled == kBlock) {
       e->jtj.noalias() += jb * jb.transpose();
       e->jtr.noalias() += jb * rb;
@@ -137,14 +176,14 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
     e->jtj.noalias() += jb * jb.transpose();
     e->jtr.noalias() += jb * rb;
   }
-  e->cost = 0.5 * cost;
+  e->cost = cost;
 }
 
 // One pass over all samples: in the calling thread, or split over the runner's tasks.
 template <typename Scalar, int K>
 void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
-              const Eigen::Matrix<double, 3 + K, 1>& theta, const TaskRunner* runner,
-              Evaluation<K>* e) {
+              const Eigen::Matrix<double, 3 + K, 1>& theta, const Loss& loss,
+              const TaskRunner* runner, Evaluation<K>* e) {
   // Below this many samples per chunk, starting tasks costs more than it saves.
   constexpr std::size_t kMinChunk = 16384;
   int tasks = runner && runner->run ? std::min(runner->max_tasks, TaskRunner::kMaxTasks) : 1;
@@ -152,16 +191,17 @@ void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scal
       static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(tasks, 1)),
                                              std::max<std::size_t>(samples.size() / kMinChunk, 1)));
   if (tasks <= 1) {
-    accumulate<Scalar, K>(samples, n, theta, e);
+    accumulate<Scalar, K>(samples, n, theta, loss, e);
     return;
   }
   struct Job {
     std::span<const Vector3<Scalar>> samples;
     const Normalization<Scalar>* n;
     const Eigen::Matrix<double, 3 + K, 1>* theta;
+    const Loss* loss;
     int tasks;
     std::array<Evaluation<K>, TaskRunner::kMaxTasks> partial;
-  } job{samples, &n, &theta, tasks, {}};
+  } job{samples, &n, &theta, &loss, tasks, {}};
   runner->run(
       runner->self, tasks,
       [](void* context, int i) {
@@ -169,7 +209,8 @@ void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scal
         const std::size_t size = j.samples.size(), t = static_cast<std::size_t>(j.tasks);
         const std::size_t begin = size * static_cast<std::size_t>(i) / t;
         const std::size_t end = size * static_cast<std::size_t>(i + 1) / t;
-        accumulate<Scalar, K>(j.samples.subspan(begin, end - begin), *j.n, *j.theta, &j.partial[i]);
+        accumulate<Scalar, K>(j.samples.subspan(begin, end - begin), *j.n, *j.theta, *j.loss,
+                              &j.partial[i]);
       },
       &job);
   *e = job.partial[0];
@@ -178,6 +219,105 @@ void evaluate(std::span<const Vector3<Scalar>> samples, const Normalization<Scal
     e->jtr += job.partial[i].jtr;
     e->cost += job.partial[i].cost;
   }
+}
+
+// theta (normalised units) as a calibration in input units with F = 1: W = W_u / s, b = c + s b_n.
+template <typename Scalar, int K>
+Calibration<Scalar> theta_calibration(const Normalization<Scalar>& n,
+                                      const Eigen::Matrix<double, 3 + K, 1>& theta) {
+  const double s = static_cast<double>(n.scale);
+  Calibration<Scalar> c;
+  c.hard_iron = n.center + (s * theta.template head<3>()).template cast<Scalar>();
+  c.soft_iron = (shape_matrix<K>(Eigen::Matrix<double, K, 1>(theta.template tail<K>())) / s)
+                    .template cast<Scalar>();
+  c.field_strength = Scalar(1);
+  return c;
+}
+
+// The robust sigma of the residuals at theta, normalised units.
+template <typename Scalar, int K>
+double sigma_at(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                const Eigen::Matrix<double, 3 + K, 1>& theta) {
+  return robust_sigma(samples, theta_calibration<Scalar, K>(n, theta)) /
+         static_cast<double>(n.scale);
+}
+
+// Levenberg-Marquardt from theta with a fixed loss; theta and cur are updated to the best point.
+template <typename Scalar, int K>
+FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                     const Loss& loss, const MlFitOptions<Scalar>& options,
+                     Eigen::Matrix<double, 3 + K, 1>* theta_io, Evaluation<K>* cur, int* iterations,
+                     double* initial_cost = nullptr) {
+  constexpr int N = 3 + K;
+  using VecN = Eigen::Matrix<double, N, 1>;
+  using MatN = Eigen::Matrix<double, N, N>;
+  VecN theta = *theta_io;
+  evaluate<Scalar, K>(samples, n, theta, loss, options.runner, cur);
+  if (initial_cost) *initial_cost = cur->cost;
+  if (!std::isfinite(cur->cost)) return FitStatus::kNotAnEllipsoid;  // start not positive definite
+  {
+    VecN probe;
+    if (!detail::solve_spd<double, N>(cur->jtj, VecN::Ones(), &probe))
+      return FitStatus::kDegenerate;
+  }
+  const double step_tol = static_cast<double>(options.step_tolerance);
+  const double cost_tol = static_cast<double>(options.cost_tolerance);
+  double lambda = static_cast<double>(options.initial_lambda);
+  FitStatus status = FitStatus::kMaxIterations;
+  Evaluation<K> trial;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    if (cur->cost <= 1e-30 * static_cast<double>(samples.size())) {
+      status = FitStatus::kConverged;  // noise-free data: nothing left to reduce
+      break;
+    }
+    MatN a = cur->jtj;
+    a.diagonal() += lambda * cur->jtj.diagonal();
+    VecN delta;
+    ++*iterations;
+    if (!detail::solve_spd<double, N>(a, VecN(-cur->jtr), &delta)) {
+      lambda *= 10;
+      if (lambda > 1e16) {
+        status = FitStatus::kDegenerate;
+        break;
+      }
+      continue;
+    }
+    const VecN theta_try = theta + delta;
+    evaluate<Scalar, K>(samples, n, theta_try, loss, options.runner, &trial);
+    const bool small_step = delta.norm() <= step_tol * (theta.norm() + step_tol);
+    if (trial.cost < cur->cost) {
+      const double decrease = (cur->cost - trial.cost) / cur->cost;
+      theta = theta_try;
+      std::swap(*cur, trial);
+      lambda = std::max(lambda / 10, 1e-15);
+      if (small_step || decrease < cost_tol) {
+        status = FitStatus::kConverged;
+        break;
+      }
+    } else {
+      if (small_step) {
+        status = FitStatus::kConverged;  // at the minimum to rounding
+        break;
+      }
+      lambda *= 10;
+      if (lambda > 1e16) {
+        status = FitStatus::kConverged;  // no direction lowers the cost: a minimum
+        break;
+      }
+    }
+  }
+  *theta_io = theta;
+  return status;
+}
+
+// Number of samples whose |geometric residual| under c exceeds limit (input units).
+template <typename Scalar>
+std::size_t count_beyond(std::span<const Vector3<Scalar>> samples, const Calibration<Scalar>& c,
+                         double limit) {
+  std::size_t far = 0;
+  for (const auto& x : samples)
+    if (std::fabs(static_cast<double>(geometric_residual(c, x))) > limit) ++far;
+  return far;
 }
 
 template <typename Scalar, int K>
@@ -190,6 +330,8 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   using MatN = Eigen::Matrix<double, N, N>;
   MlFitSummary<Scalar> s;
   s.samples = samples.size();
+  const double nscale = static_cast<double>(n.scale);
+  const double scale2 = nscale * nscale;
 
   VecN theta;
   theta.template head<3>() = initial_n.hard_iron.template cast<double>();
@@ -199,66 +341,74 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   theta.template tail<K>() = shape_params<K>(w0);
 
   Evaluation<K> cur;
-  evaluate<Scalar, K>(samples, n, theta, options.runner, &cur);
-  const double scale2 = static_cast<double>(n.scale) * static_cast<double>(n.scale);
-  s.initial_cost = static_cast<Scalar>(cur.cost * scale2);
-  if (!std::isfinite(cur.cost)) {
-    s.status = FitStatus::kNotAnEllipsoid;  // the start is not positive definite
-    return s;
+  double initial_cost = 0;
+  // Least squares first, unless a robust loss is asked for outright (its start is then robust:
+  // fit_ml's trimmed algebraic fit).
+  if (options.loss == RobustLoss::kNone || options.loss == RobustLoss::kAuto) {
+    s.status = lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
+                                     &initial_cost);
+    s.initial_cost = static_cast<Scalar>(initial_cost * scale2);
+    if (!usable(s.status)) return s;
   }
-  {
-    VecN probe;
-    if (!detail::solve_spd<double, N>(cur.jtj, VecN::Ones(), &probe)) {
-      s.status = FitStatus::kDegenerate;
-      return s;
-    }
+
+  // The robust loss: its scale is 1.4826 median |r| at the start unless given, re-estimated at
+  // each solution until it settles (at most kRounds fits), so that a start pulled away by the
+  // outliers does not fix a scale that is too large.
+  Loss loss;
+  loss.kind = options.loss;
+  double sigma_robust =
+      options.loss == RobustLoss::kNone ? 0.0 : sigma_at<Scalar, K>(samples, n, theta);
+  if (options.loss == RobustLoss::kAuto) {
+    const auto far =
+        count_beyond(samples, theta_calibration<Scalar, K>(n, theta), 5.0 * sigma_robust * nscale);
+    loss.kind = static_cast<double>(far) > static_cast<double>(options.auto_outlier_fraction) *
+                                               static_cast<double>(samples.size())
+                    ? RobustLoss::kCauchy
+                    : RobustLoss::kNone;
   }
-  const double step_tol = static_cast<double>(options.step_tolerance);
-  const double cost_tol = static_cast<double>(options.cost_tolerance);
-  double lambda = static_cast<double>(options.initial_lambda);
-  s.status = FitStatus::kMaxIterations;
-  Evaluation<K> trial;
-  for (int it = 0; it < options.max_iterations; ++it) {
-    if (cur.cost <= 1e-30 * static_cast<double>(samples.size())) {
-      s.status = FitStatus::kConverged;  // noise-free data: nothing left to reduce
-      break;
-    }
-    MatN a = cur.jtj;
-    a.diagonal() += lambda * cur.jtj.diagonal();
-    VecN delta;
-    if (!detail::solve_spd<double, N>(a, VecN(-cur.jtr), &delta)) {
-      lambda *= 10;
-      s.iterations = it + 1;
-      if (lambda > 1e16) {
-        s.status = FitStatus::kDegenerate;
-        break;
+  s.loss = loss.kind;
+  if (loss.kind != RobustLoss::kNone && sigma_robust > 1e-12) {
+    const double tuning = options.loss_tuning > 0 ? static_cast<double>(options.loss_tuning)
+                          : loss.kind == RobustLoss::kHuber ? 1.345
+                                                            : 2.3849;
+    const bool fixed_scale = options.loss_scale > 0;
+    if (fixed_scale) sigma_robust = static_cast<double>(options.loss_scale) / nscale;
+    constexpr int kRounds = 6;
+    bool any = false;
+    for (int round = 0; round < kRounds; ++round) {
+      loss.t = tuning * sigma_robust;
+      VecN theta_try = theta;
+      Evaluation<K> e;
+      double c0 = 0;
+      const FitStatus st =
+          lm_iterate<Scalar, K>(samples, n, loss, options, &theta_try, &e, &s.iterations, &c0);
+      if (!usable(st)) {
+        if (!any && options.loss != RobustLoss::kAuto) {
+          s.status = st;
+          return s;
+        }
+        break;  // keep the last usable solution
       }
-      continue;
-    }
-    const VecN theta_try = theta + delta;
-    evaluate<Scalar, K>(samples, n, theta_try, options.runner, &trial);
-    s.iterations = it + 1;
-    const bool small_step = delta.norm() <= step_tol * (theta.norm() + step_tol);
-    if (trial.cost < cur.cost) {
-      const double decrease = (cur.cost - trial.cost) / cur.cost;
+      if (!any && options.loss != RobustLoss::kAuto)
+        s.initial_cost = static_cast<Scalar>(c0 * scale2);
+      any = true;
       theta = theta_try;
-      std::swap(cur, trial);
-      lambda = std::max(lambda / 10, 1e-15);
-      if (small_step || decrease < cost_tol) {
-        s.status = FitStatus::kConverged;
-        break;
-      }
-    } else {
-      if (small_step) {
-        s.status = FitStatus::kConverged;  // at the minimum to rounding
-        break;
-      }
-      lambda *= 10;
-      if (lambda > 1e16) {
-        s.status = FitStatus::kConverged;  // no direction lowers the cost: a minimum
-        break;
-      }
+      cur = e;
+      s.status = st;
+      if (fixed_scale) break;
+      const double next = sigma_at<Scalar, K>(samples, n, theta);
+      const bool settled = std::fabs(next - sigma_robust) <= 0.01 * sigma_robust;
+      sigma_robust = std::max(next, 1e-12);
+      if (settled) break;
     }
+    s.loss_scale = static_cast<Scalar>(sigma_robust * nscale);
+    s.rejection_threshold =
+        static_cast<Scalar>(static_cast<double>(options.rejection_sigmas) * sigma_robust * nscale);
+    if (!any) loss.kind = RobustLoss::kNone;
+    s.loss = loss.kind;
+  } else {
+    loss.kind = RobustLoss::kNone;
+    s.loss = loss.kind;
   }
 
   Eigen::Matrix3d w = shape_matrix<K>(VecN(theta).template tail<K>().eval());
@@ -276,6 +426,54 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
                                w.template cast<Scalar>(), Scalar(1), model);
   s.calibration = n.to_input_units(cal_n);
   s.final_cost = static_cast<Scalar>(cur.cost * scale2);
+
+  // Uncertainty: cov(theta) = sigma^2 (J^T W J)^-1 at the solution (normalised units), with sigma
+  // the residual standard deviation sqrt(sum r^2 / (N - p)), or the robust scale when a robust
+  // loss was used. Mapped to input units: b = c + s b_n, W_u = W_u,n / s (docs/model.md).
+  MlUncertainty<Scalar>& u = s.uncertainty;
+  const double dof = static_cast<double>(samples.size()) - N;
+  const double sigma_n = loss.kind != RobustLoss::kNone ? sigma_robust
+                         : dof > 0                      ? std::sqrt(2.0 * cur.cost / dof)
+                                                        : 0.0;
+  MatN inv;
+  {
+    Eigen::LDLT<MatN> ldlt(cur.jtj);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && dof > 0) {
+      inv = ldlt.solve(MatN::Identity());
+      u.valid = inv.allFinite();
+    }
+  }
+  u.noise_sigma = static_cast<Scalar>(sigma_n * nscale);
+  u.parameters = N;
+  u.model = model;
+  if (!u.valid) return s;
+  Eigen::Matrix<double, N, 1> d;
+  d.template head<3>().setConstant(nscale);
+  d.template tail<K>().setConstant(1.0 / nscale);
+  const MatN cov = sigma_n * sigma_n * d.asDiagonal() * inv * d.asDiagonal();
+  u.covariance.setZero();
+  u.covariance.template topLeftCorner<N, N>() = cov.template cast<Scalar>();
+  u.hard_iron_covariance = cov.template topLeftCorner<3, 3>().template cast<Scalar>();
+  u.hard_iron_sigma = cov.diagonal().template head<3>().cwiseSqrt().template cast<Scalar>();
+  // W = W_u / det(W_u)^(1/3): dW = (E_j - W_u tr(W_u^-1 E_j) / 3) / det^(1/3) for the basis
+  // matrix E_j of shape parameter j (the scale of W_u drops out, so units do not matter here).
+  const double det = w.determinant();
+  const double cbrt_det = std::cbrt(det);
+  const Eigen::Matrix3d w_inv = w.inverse();
+  Eigen::Matrix<double, 9, K> g;
+  for (int j = 0; j < K; ++j) {
+    Eigen::Matrix<double, K, 1> e = Eigen::Matrix<double, K, 1>::Zero();
+    e(j) = 1;
+    const Eigen::Matrix3d ej = shape_matrix<K>(e);
+    const Eigen::Matrix3d dw = (ej - w * ((w_inv * ej).trace() / 3.0)) / cbrt_det;
+    g.col(j) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(dw.data());
+  }
+  const Eigen::Matrix<double, K, K> cov_w_n =
+      sigma_n * sigma_n * inv.template bottomRightCorner<K, K>();
+  const Eigen::Matrix<double, 9, 1> var_w = (g * cov_w_n * g.transpose()).diagonal();
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r)
+      u.soft_iron_sigma(r, c) = static_cast<Scalar>(std::sqrt(std::max(var_w(3 * c + r), 0.0)));
   return s;
 }
 
@@ -306,6 +504,9 @@ MlFitSummary<Scalar> refine_ml(std::span<const Vector3<Scalar>> samples,
       return levenberg_marquardt<Scalar, 3>(samples, n, initial_n, options, options.model);
     case ModelKind::kFull:
       return levenberg_marquardt<Scalar, 6>(samples, n, initial_n, options, options.model);
+    case ModelKind::kOffset2d:  // planar data: circle_fit.hpp, not this fit
+      s.status = FitStatus::kDegenerate;
+      return s;
   }
   return s;
 }
@@ -318,10 +519,42 @@ MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
     s.samples = samples.size();
     return s;  // kTooFewSamples
   }
-  if (options.model != ModelKind::kOffset) {
-    const EllipsoidFitSummary<Scalar> e = fit_ellipsoid(samples);
-    if (usable(e.status)) return refine_ml(samples, e.calibration, options);
+  const EllipsoidFitSummary<Scalar> e =
+      options.model != ModelKind::kOffset || options.loss != RobustLoss::kNone
+          ? fit_ellipsoid(samples)
+          : EllipsoidFitSummary<Scalar>{};
+  if (usable(e.status) && options.loss != RobustLoss::kNone) {
+    // A robust start: refit the algebraic ellipsoid to the samples within 3 robust sigma of the
+    // previous reference until sigma settles. Bursts far off the ellipsoid drag the plain algebraic
+    // fit (and the least-squares solution from it) by up to the field's size; trimming drops
+    // them after a round or two.
+    // The first reference is the median sphere (robust_scale.hpp), not the plain algebraic fit,
+    // which the outliers may have pulled anywhere.
+    Calibration<Scalar> start = median_sphere(samples);
+    double sigma = robust_sigma(samples, start);
+    for (int round = 0; round < 10 && sigma > 0; ++round) {
+      const auto t = fit_ellipsoid_trimmed(samples, start, static_cast<Scalar>(3.0 * sigma));
+      if (!usable(t.status)) break;
+      const double next = robust_sigma(samples, t.calibration);
+      start = t.calibration;
+      const bool settled = std::fabs(next - sigma) <= 0.01 * sigma;
+      sigma = next;
+      if (settled) break;
+    }
+    MlFitOptions<Scalar> o = options;
+    if (options.loss == RobustLoss::kAuto) {
+      // Cauchy when more samples lie beyond 5 sigma of the trimmed start than Gaussian noise
+      // gives (5.7e-7 of them): more than auto_outlier_fraction; else plain least squares.
+      const bool contaminated =
+          static_cast<double>(count_beyond(samples, start, 5.0 * sigma)) >
+          static_cast<double>(options.auto_outlier_fraction) * static_cast<double>(samples.size());
+      o.loss = contaminated ? RobustLoss::kCauchy : RobustLoss::kNone;
+      if (!contaminated) start = e.calibration;
+    }
+    return refine_ml(samples, start, o);
   }
+  if (usable(e.status) && options.model != ModelKind::kOffset)
+    return refine_ml(samples, e.calibration, options);
   const SphereFitSummary<Scalar> sphere = fit_sphere_newton(samples);
   if (!usable(sphere.status)) {
     MlFitSummary<Scalar> s;

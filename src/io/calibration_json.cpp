@@ -29,8 +29,9 @@ constexpr std::array<std::string_view, 9> kKnownKeys = {"format",         "versi
                                                         "method",         "hard_iron", "soft_iron",
                                                         "field_strength", "units",     "quality"};
 
-constexpr std::array<core::ModelKind, 3> kModels = {
-    core::ModelKind::kOffset, core::ModelKind::kDiagonal, core::ModelKind::kFull};
+constexpr std::array<core::ModelKind, 4> kModels = {
+    core::ModelKind::kOffset, core::ModelKind::kDiagonal, core::ModelKind::kFull,
+    core::ModelKind::kOffset2d};
 
 /// Relative tolerance of the symmetry check (of the Frobenius norm of W).
 constexpr double kSymmetryTolerance = 1e-9;
@@ -140,6 +141,9 @@ ordered_json to_ordered_json(const CalibrationRecord& r) {
   qj["iterations"] = q.iterations;
   qj["status"] = q.status;
   if (q.coverage_percent) qj["coverage_percent"] = *q.coverage_percent;
+  if (q.extra.is_object())
+    for (auto it = q.extra.begin(); it != q.extra.end(); ++it)
+      if (!qj.contains(it.key())) qj[it.key()] = it.value();
   o["quality"] = std::move(qj);
 
   if (r.extra.is_object()) {
@@ -224,6 +228,12 @@ json parse_json(std::string_view text, const std::string& file) {
                               "write it again with magcal fit"
                             : "the file holds only white space, expected a magcal calibration (a "
                               "JSON object); write it again with magcal fit");
+  if (text.substr(0, 2) == "\xFF\xFE" || text.substr(0, 2) == "\xFE\xFF" ||
+      (text.size() >= 2 && (text[0] == '\0' || text[1] == '\0')))
+    throw CalibrationError(file, 1, 1,
+                           "the file is UTF-16 text (or binary), expected a magcal calibration "
+                           "in UTF-8; save it as UTF-8 (e.g. iconv -f UTF-16 -t UTF-8), or write "
+                           "it again with magcal fit");
   try {
     return json::parse(text.data(), text.data() + text.size());
   } catch (const json::parse_error& e) {
@@ -266,7 +276,7 @@ json parse_json(std::string_view text, const std::string& file) {
 }
 
 core::ModelKind parse_model(const std::string& file, const json& root) {
-  constexpr std::string_view kExpected = "one of \"offset\", \"diagonal\", \"full\"";
+  constexpr std::string_view kExpected = "one of \"offset\", \"diagonal\", \"full\", \"offset-2d\"";
   const json& v = required(file, root, "model", kExpected);
   if (!v.is_string())
     fail(file, fmt::format("\"model\" is {}, expected {}; {}", describe(v), kExpected, kRefitHint));
@@ -409,6 +419,18 @@ CalibrationQuality parse_quality(const std::string& file, const json& root) {
     number("coverage_percent", c);
     q.coverage_percent = c;
   }
+  static constexpr std::array<std::string_view, 9> kQualityKeys = {"samples",
+                                                                   "rms_residual",
+                                                                   "rms_residual_percent",
+                                                                   "residual_std",
+                                                                   "residual_std_percent",
+                                                                   "residual_max",
+                                                                   "iterations",
+                                                                   "status",
+                                                                   "coverage_percent"};
+  for (auto k = v.begin(); k != v.end(); ++k)
+    if (std::find(kQualityKeys.begin(), kQualityKeys.end(), k.key()) == kQualityKeys.end())
+      q.extra[k.key()] = nlohmann::ordered_json(k.value());
   return q;
 }
 

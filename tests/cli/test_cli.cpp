@@ -11,54 +11,19 @@
 #include <sstream>
 #include <string>
 
+#include <tuple>
+#include "../support/cli_runner.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 const std::string kExe = MAGCAL_EXE;
 const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
 
-struct Result {
-  int code;
-  std::string out, err;
-};
+using Result = magcal::test::CliResult;
+using magcal::test::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("magcal_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // Runs a shell command line; "magcal" at its start is replaced by the binary under test.
-  Result run(const std::string& args, const std::string& stdin_from = "") {
-    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
-    std::string cmd = "'" + kExe + "' " + args;
-    if (!stdin_from.empty()) cmd += " < '" + stdin_from + "'";
-    cmd += " > '" + out.string() + "' 2> '" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), slurp(out),
-            slurp(err)};
-  }
-
-  fs::path write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-
-  fs::path dir_;
-};
+class Cli : public magcal::test::CliTest {};
 
 TEST_F(Cli, FitsTheBundledRecordingWithTheDefaultMethod) {
   const Result r = run("fit '" + kQmc + "'");
@@ -117,15 +82,20 @@ TEST_F(Cli, FitThenApplyGivesTheFieldStrength) {
 }
 
 TEST_F(Cli, EveryMethodIsSelectableByName) {
-  const std::pair<const char*, const char*> expected[] = {{"minmax", "offset"},
-                                                          {"sphere-newton", "offset"},
-                                                          {"ellipsoid-rls", "diagonal"},
-                                                          {"ellipsoid", "full"},
-                                                          {"ml --model diagonal", "diagonal"}};
-  for (const auto& [method, model] : expected) {
+  // minmax and sphere-newton cannot model this sensor's soft iron (axis ratio 2.2): residual std
+  // about 17 % of F, so their verdict is poor (exit 6); the others are acceptable.
+  const std::tuple<const char*, const char*, int> expected[] = {
+      {"minmax", "offset", 6},
+      {"sphere-newton", "offset", 6},
+      {"ellipsoid-rls", "diagonal", 0},
+      {"ellipsoid", "full", 0},
+      {"ml --model diagonal", "diagonal", 0}};
+  for (const auto& [method, model, code] : expected) {
     const Result r = run(std::string("fit -q --json --method ") + method + " '" + kQmc + "'");
-    ASSERT_EQ(r.code, 0) << method << r.err;
-    EXPECT_EQ(nlohmann::json::parse(r.out).at("model"), model) << method;
+    ASSERT_EQ(r.code, code) << method << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j.at("model"), model) << method;
+    EXPECT_EQ(j.at("quality").at("verdict").at("rating"), code == 6 ? "poor" : "acceptable");
   }
   const Result cmp = run("fit -q --compare '" + kQmc + "'");
   ASSERT_EQ(cmp.code, 0);
@@ -157,13 +127,17 @@ TEST_F(Cli, RefusesPlanarDataAndKeepsThePreviousCalibration) {
   }
   const fs::path circle = write("circle.csv", text);
   const fs::path cal = write("cal.json", "previous good calibration");
-  const Result r = run("fit '" + circle.string() + "' -o '" + cal.string() + "'");
+  const Result r = run("fit --model full '" + circle.string() + "' -o '" + cal.string() + "'");
   EXPECT_EQ(r.code, 4);
   EXPECT_NE(r.err.find("refused"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("one plane"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(circle.string()), std::string::npos) << r.err;
   EXPECT_EQ(slurp(cal), "previous good calibration");
   EXPECT_TRUE(r.out.empty());
+  // --model auto falls back to the 2-D offset, judged poor: exit 6, the file still untouched.
+  const Result fallback = run("fit '" + circle.string() + "' -o '" + cal.string() + "'");
+  EXPECT_EQ(fallback.code, 6) << fallback.err;
+  EXPECT_EQ(slurp(cal), "previous good calibration");
 }
 
 TEST_F(Cli, BadRowNamesFileAndLine) {
@@ -546,7 +520,8 @@ TEST_F(Cli, CoverageIsReportedAndExplained) {
   EXPECT_DOUBLE_EQ(full.at("quality").at("coverage_percent").get<double>(), 100.0);
   const std::string xio = MAGCAL_TEST_DATA_DIR "/xio-fusion/sensor_data_every5th.csv";
   const Result r = run("fit -q --model offset '" + xio + "'");
-  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(r.code, 6) << r.err;  // poor: too little of the sphere
+  EXPECT_NE(r.out.find("poor: coverage"), std::string::npos) << r.out;
   const auto pos = r.out.find("coverage        ");
   ASSERT_NE(pos, std::string::npos) << r.out;
   const double percent = std::stod(r.out.substr(pos + 16));

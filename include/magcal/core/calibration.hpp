@@ -23,7 +23,10 @@
 
 namespace magcal::core {
 
-enum class ModelKind { kOffset, kDiagonal, kFull };
+/// kOffset: W = I (scaled); kDiagonal: W diagonal; kFull: W symmetric 3x3; kOffset2d: planar data
+/// only (circle_fit.hpp): b is the circle's centre, W = I, valid while the device turns in one
+/// plane.
+enum class ModelKind { kOffset, kDiagonal, kFull, kOffset2d };
 
 /// JSON / CLI name of a model kind: "offset", "diagonal", "full".
 constexpr const char* to_string(ModelKind m) {
@@ -34,6 +37,8 @@ constexpr const char* to_string(ModelKind m) {
       return "diagonal";
     case ModelKind::kFull:
       return "full";
+    case ModelKind::kOffset2d:
+      return "offset-2d";
   }
   return "unknown";
 }
@@ -47,6 +52,8 @@ constexpr int parameter_count(ModelKind m) {
       return 6;
     case ModelKind::kFull:
       return 9;
+    case ModelKind::kOffset2d:
+      return 3;  // the centre in the plane and the radius
   }
   return 0;
 }

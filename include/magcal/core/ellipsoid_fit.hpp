@@ -20,6 +20,7 @@
 #include <span>
 
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/robust_scale.hpp"
 
 namespace magcal::core {
 
@@ -41,6 +42,19 @@ struct EllipsoidFitSummary {
 template <typename Scalar>
 EllipsoidFitSummary<Scalar> fit_ellipsoid(std::span<const Vector3<Scalar>> samples);
 
+/// The same fit over only the samples whose |geometric_residual(reference, x)| (robust_scale.hpp)
+/// is at most max_residual, input units: one step of a trimmed (robust) start. `samples` in the
+/// summary counts those used; fewer than 10: kTooFewSamples.
+template <typename Scalar>
+EllipsoidFitSummary<Scalar> fit_ellipsoid_trimmed(std::span<const Vector3<Scalar>> samples,
+                                                  const Calibration<Scalar>& reference,
+                                                  Scalar max_residual);
+
+extern template EllipsoidFitSummary<float> fit_ellipsoid_trimmed(std::span<const Vector3<float>>,
+                                                                 const Calibration<float>&, float);
+extern template EllipsoidFitSummary<double> fit_ellipsoid_trimmed(std::span<const Vector3<double>>,
+                                                                  const Calibration<double>&,
+                                                                  double);
 extern template EllipsoidFitSummary<float> fit_ellipsoid(std::span<const Vector3<float>>);
 extern template EllipsoidFitSummary<double> fit_ellipsoid(std::span<const Vector3<double>>);
 

@@ -35,9 +35,52 @@
 #include <span>
 
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/robust_scale.hpp"
 #include "magcal/core/task_runner.hpp"
 
 namespace magcal::core {
+
+/// The loss applied to each geometric residual r (docs/model.md, robust fitting):
+///   kNone:   r^2 / 2 (least squares: maximum likelihood for Gaussian noise);
+///   kHuber:  r^2 / 2 for |r| <= t, t |r| - t^2 / 2 beyond (bounded influence);
+///   kCauchy: t^2 / 2 log(1 + (r / t)^2) (redescending: far samples lose all influence);
+///   kAuto:   least squares, switched to Cauchy when more than auto_outlier_fraction of the
+///            samples lie beyond 5 sigma of the least-squares solution.
+/// t = tuning * sigma, sigma = loss_scale or 1.4826 median |r| (re-estimated until it settles).
+/// A robust fit is iteratively reweighted least squares inside Levenberg-Marquardt: each pass
+/// weights sample i by rho'(r_i) / r_i.
+enum class RobustLoss { kNone, kHuber, kCauchy, kAuto };
+
+constexpr const char* to_string(RobustLoss l) {
+  switch (l) {
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
+    case RobustLoss::kAuto:
+      return "auto";
+  }
+  return "unknown";
+}
+
+/// 1-sigma uncertainty of an ML fit, from the Jacobian at the solution:
+/// cov(theta) = sigma^2 (J^T W J)^-1 over theta = [b (input units), w (the shape parameters of
+/// W_u = W / F, 1 / input units)], the parametrisation of crb.hpp, so that heading_rms_bound_deg()
+/// propagates it to heading. sigma: the residual standard deviation sqrt(sum r^2 / (N - p)), or
+/// the robust scale after a robust fit. Linearised: valid when the uncertainty is small against F.
+template <typename Scalar>
+struct MlUncertainty {
+  bool valid = false;  ///< false when J^T J is singular at the solution
+  ModelKind model = ModelKind::kFull;
+  int parameters = 0;              ///< leading block used
+  Scalar noise_sigma = Scalar(0);  ///< input units
+  Eigen::Matrix<Scalar, 9, 9> covariance = Eigen::Matrix<Scalar, 9, 9>::Zero();
+  Matrix3<Scalar> hard_iron_covariance = Matrix3<Scalar>::Zero();  ///< input units squared
+  Vector3<Scalar> hard_iron_sigma = Vector3<Scalar>::Zero();       ///< input units
+  Matrix3<Scalar> soft_iron_sigma = Matrix3<Scalar>::Zero();       ///< of W with det(W) = 1
+};
 
 template <typename Scalar>
 struct MlFitOptions {
@@ -51,6 +94,12 @@ struct MlFitOptions {
   Scalar cost_tolerance =
       std::max(Scalar(1e-12), Scalar(10) * std::numeric_limits<Scalar>::epsilon());
   Scalar initial_lambda = Scalar(1e-4);
+  RobustLoss loss = RobustLoss::kNone;
+  Scalar loss_scale = Scalar(0);  ///< sigma of the robust loss, input units; 0 = estimate
+  Scalar loss_tuning =
+      Scalar(0);  ///< t / sigma; 0 = 1.345 (Huber), 2.3849 (Cauchy): 95 % efficient
+  Scalar auto_outlier_fraction = Scalar(0.005);  ///< kAuto: far samples that switch Cauchy on
+  Scalar rejection_sigmas = Scalar(5);  ///< robust fits: |r| > this * sigma is reported rejected
   /// Optional: lets each pass run on several cores (task_runner.hpp). Not owned; may be null.
   const TaskRunner* runner = nullptr;
 };
@@ -61,8 +110,14 @@ struct MlFitSummary {
   FitStatus status = FitStatus::kTooFewSamples;
   int iterations = 0;
   Scalar initial_cost = Scalar(0);  ///< 0.5 sum r_i^2 at the start, input units squared
-  Scalar final_cost = Scalar(0);    ///< 0.5 sum r_i^2 at the result, input units squared
+  Scalar final_cost = Scalar(0);    ///< sum rho(r_i) at the result, input units squared
   std::size_t samples = 0;
+  RobustLoss loss = RobustLoss::kNone;  ///< the loss used (kAuto resolves to kNone or kCauchy)
+  Scalar loss_scale = Scalar(0);        ///< robust fits: sigma, input units
+  /// Robust fits: samples with |geometric_residual| above this (input units) are rejected
+  /// (rejection_sigmas * loss_scale); 0 when no robust loss was used (nothing is rejected).
+  Scalar rejection_threshold = Scalar(0);
+  MlUncertainty<Scalar> uncertainty;
 };
 
 /// Levenberg-Marquardt from `initial` (any model; it is projected onto options.model).

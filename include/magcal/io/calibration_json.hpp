@@ -13,7 +13,9 @@
 //       "units": "uT",                        // optional: the input's units, when known
 //       "quality": {"samples": N, "rms_residual": r, "rms_residual_percent": p,
 //                   "residual_std": s, "residual_std_percent": sp, "residual_max": mx,
-//                   "iterations": k, "status": "converged"},
+//                   "iterations": k, "status": "converged", "coverage_percent": c,
+//                   "geometry": {..}, "outliers": {..}, "uncertainty": {..},
+//                   "verdict": {"rating": "good", "reasons": [..]}},   // docs/quality.md
 //       ...                                   // any further keys (CalibrationRecord::extra)
 //     }
 //
@@ -68,6 +70,10 @@ struct CalibrationQuality {
   std::string status = "converged";  ///< core::to_string(FitStatus) of the fit.
   /// Share of the 100 equal-area cells of the sphere of directions reached (core/coverage.hpp).
   std::optional<double> coverage_percent;
+  /// Further "quality" keys, written after the known ones in this order ("geometry", "outliers",
+  /// "uncertainty", "verdict" from magcal fit: docs/quality.md); on load, every unknown key of
+  /// "quality" lands here. Must be an object.
+  nlohmann::ordered_json extra = nlohmann::ordered_json::object();
 };
 
 /// The residual figures of a calibration on its samples as the "quality" block.
