@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -151,6 +152,8 @@ void expect_sigma_matches_spread(io::Motion motion) {
     const double predicted = std::sqrt(sum_pred_sq(k) / kSeeds);
     EXPECT_NEAR(predicted / empirical, 1.0, 0.25)
         << "axis " << k << ": predicted " << predicted << ", empirical " << empirical;
+    std::printf("%s axis %d: predicted 1-sigma %.4f, empirical %.4f, ratio %.3f\n",
+                io::to_string(motion), k, predicted, empirical, predicted / empirical);
   }
 }
 
