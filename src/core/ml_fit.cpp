@@ -409,6 +409,14 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   } else {
     loss.kind = RobustLoss::kNone;
     s.loss = loss.kind;
+    if (options.loss == RobustLoss::kHuber || options.loss == RobustLoss::kCauchy) {
+      // A robust loss was asked for, but the residuals are zero to rounding at the start
+      // (noise-free data): nothing to down-weight; least squares from here.
+      s.status = lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
+                                       &initial_cost);
+      s.initial_cost = static_cast<Scalar>(initial_cost * scale2);
+      if (!usable(s.status)) return s;
+    }
   }
 
   Eigen::Matrix3d w = shape_matrix<K>(VecN(theta).template tail<K>().eval());

@@ -6,8 +6,11 @@
 #include <array>
 #include <cmath>
 
+#include "magcal/core/circle_fit.hpp"
+#include "magcal/core/crb.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
+#include "magcal/core/geometry.hpp"
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/residuals.hpp"
@@ -56,6 +59,17 @@ void run_all() {
   EXPECT_TRUE(magcal::core::usable(ml.status));
   const auto res = magcal::core::residual_stats<Scalar>(ml.calibration, span);
   EXPECT_LT(res.rms_percent, Scalar(0.1));
+  // Issue 4: the robust fit (median sphere, trimmed refits, Cauchy IRLS), its covariance, the
+  // geometry check and the circle fit are heap-free too.
+  magcal::core::MlFitOptions<Scalar> robust;
+  robust.loss = magcal::core::RobustLoss::kCauchy;
+  const auto rml = magcal::core::fit_ml<Scalar>(span, robust);
+  EXPECT_TRUE(magcal::core::usable(rml.status));
+  EXPECT_TRUE(rml.uncertainty.valid);
+  const auto g = magcal::core::sample_geometry<Scalar>(span);
+  EXPECT_EQ(magcal::core::classify_geometry(g, 0.01), magcal::core::GeometryKind::kVolume);
+  const auto circle = magcal::core::fit_circle<Scalar>(span);
+  EXPECT_NE(circle.status, magcal::core::FitStatus::kNonFinite);
 }
 
 TEST(CoreNoMalloc, DoubleStreamingAndBatch) {
