@@ -4,11 +4,11 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -172,14 +172,24 @@ std::size_t count(const std::string& s, const std::string& what) {
 
 // Element tags balance: every <svg>, <g>, <section>, ... opened is closed, in order.
 bool balanced(const std::string& html, std::string* why) {
-  static const std::regex tag("<(/?)([a-zA-Z][a-zA-Z0-9]*)([^>]*)>");
+  // A scan for <name ...> and </name> (not std::regex: libstdc++'s recursive matcher overflows the
+  // stack on a page of this size under AddressSanitizer).
   static const std::vector<std::string> void_elements = {"meta", "br",   "img",
                                                          "hr",   "link", "input"};
+  const auto is_alpha = [](char c) { return std::isalpha(static_cast<unsigned char>(c)) != 0; };
+  const auto is_alnum = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0; };
   std::vector<std::string> stack;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), tag); it != std::sregex_iterator();
-       ++it) {
-    const std::string name = (*it)[2], attrs = (*it)[3];
-    if ((*it)[1] == "/") {
+  for (std::size_t pos = html.find('<'); pos != std::string::npos; pos = html.find('<', pos + 1)) {
+    std::size_t i = pos + 1;
+    const bool closing = i < html.size() && html[i] == '/';
+    if (closing) ++i;
+    if (i >= html.size() || !is_alpha(html[i])) continue;
+    std::size_t end = i;
+    while (end < html.size() && is_alnum(html[end])) ++end;
+    const std::size_t gt = html.find('>', end);
+    if (gt == std::string::npos) break;
+    const std::string name = html.substr(i, end - i), attrs = html.substr(end, gt - end);
+    if (closing) {
       if (stack.empty() || stack.back() != name) {
         *why = "</" + name + "> closes " + (stack.empty() ? "nothing" : "<" + stack.back() + ">");
         return false;
@@ -189,6 +199,7 @@ bool balanced(const std::string& html, std::string* why) {
                std::find(void_elements.begin(), void_elements.end(), name) == void_elements.end()) {
       stack.push_back(name);
     }
+    pos = gt;
   }
   if (!stack.empty()) *why = "<" + stack.back() + "> is never closed";
   return stack.empty();
