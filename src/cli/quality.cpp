@@ -287,7 +287,6 @@ void assess_quality(CheckedFit* fit, std::span<const Eigen::Vector3d> samples,
     in.coverage_percent.reset();
     in.angle_coverage_percent = run.circle->angle_coverage_percent;
   }
-  in.magnetometer = magnetometer;
   as.verdict = judge(as, run, in, samples.size());
 }
 

@@ -66,7 +66,6 @@ struct VerdictInputs {
   double residual_std_percent = 0;  ///< of the accepted samples when some were rejected
   std::optional<double> coverage_percent;
   std::optional<double> angle_coverage_percent;  ///< offset-2d: share of the circle covered
-  bool magnetometer = true;
 };
 
 /// The verdict from the figures (thresholds in docs/quality.md).
