@@ -94,12 +94,15 @@ void BM_MlAuto(benchmark::State& st) {
 }
 
 // One LM iteration = one pass; refine_ml from the answer with max_iterations = 1 times one pass
-// plus the start evaluation: 2 passes. Reported per sample.
+// plus the start evaluation: 2 passes (the stopping rules that would end it at the start without
+// a step are turned off). Reported per sample.
 void BM_MlOnePassPerSample(benchmark::State& st) {
   const auto s = first(st.range(0));
   const auto start = magcal::core::fit_ml(s).calibration;
   magcal::core::MlFitOptions<double> o;
   o.max_iterations = 1;
+  o.cost_tolerance = 0;
+  o.standard_error_tolerance = 0;
   for (auto _ : st) benchmark::DoNotOptimize(magcal::core::refine_ml(s, start, o));
   st.SetItemsProcessed(st.iterations() * s.size() * 2);
 }

@@ -62,6 +62,9 @@ MethodRun run_circle(std::span<const Eigen::Vector3d> samples) {
   return run;
 }
 
+// Inputs of at least 4 times this many samples are fitted first on a subset of about this size.
+constexpr std::size_t kStartSubset = 32768;
+
 ModelKind parse_model(const std::string& m) {
   if (m == "offset") return ModelKind::kOffset;
   if (m == "diagonal") return ModelKind::kDiagonal;
@@ -78,10 +81,39 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
   if (s.tolerance > 0) o.step_tolerance = s.tolerance;
   o.loss = parse_robust(s.robust);
   if (s.model == "offset-2d") return run_circle(samples);
+  // Large inputs: the start, the robust decision and the first iterations on every k-th sample,
+  // the last iterations on all of them (MlFitOptions::start_samples): the same minimum in about
+  // two passes over the samples instead of ten or more. The subset's own fit starts the same way
+  // from every 4th of its samples.
+  const auto every = [](std::span<const Eigen::Vector3d> from, std::size_t stride) {
+    std::vector<Eigen::Vector3d> out;
+    out.reserve(from.size() / stride + 1);
+    for (std::size_t i = 0; i < from.size(); i += stride) out.push_back(from[i]);
+    return out;
+  };
+  std::vector<Eigen::Vector3d> subset, subset_start;
+  if (samples.size() >= 4 * kStartSubset) {
+    subset = every(samples, samples.size() / kStartSubset);
+    subset_start = every(subset, 4);
+    o.start_samples = subset;
+  }
   MethodRun run;
   run.method = "ml";
   if (s.model != "auto") {
     o.model = parse_model(s.model);
+    if (!subset.empty()) {
+      core::MlFitOptions<double> first_options = o;
+      first_options.start_samples = subset_start;
+      const auto first = core::fit_ml<double>(subset, first_options);
+      if (core::usable(first.status)) {
+        const auto all = core::refine_ml_from<double>(samples, first, o);
+        if (core::usable(all.status)) {
+          take_ml(all, &run);
+          return run;
+        }
+      }
+      o.start_samples = {};
+    }
     take_ml(core::fit_ml(samples, o), &run);
     return run;
   }

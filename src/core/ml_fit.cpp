@@ -57,6 +57,7 @@ struct Evaluation {
 struct Loss {
   RobustLoss kind = RobustLoss::kNone;
   double t = 0;
+  double sigma = 0;  // the residuals' robust scale (t = tuning * sigma)
   // rho(r) and the IRLS weight rho'(r) / r.
   double rho(double r, double* weight) const {
     const double a = std::fabs(r);
@@ -125,57 +126,95 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
   if (!(w.determinant() > 0)) return;  // outside the positive-definite cone: reject the step
   const Eigen::Vector3d center = n.center.template cast<double>();
   const double inv_scale = 1.0 / static_cast<double>(n.scale);
-  // Jacobian rows are gathered in blocks of kBlock columns and added as one small matrix product:
-  // several times faster than a rank-one update per sample at these sizes. Unused columns of the
-  // last block are zero and add nothing.
+  // Samples are taken kBlock at a time, each quantity held as one array over the block (structure
+  // of arrays): the arithmetic vectorises across samples and the square roots and divisions of
+  // different samples overlap, where one sample at a time is bound by their latency. The block's
+  // J^T J is added as dot products of its Jacobian rows, the lower triangle only (cheaper than a
+  // general matrix product at this size). Samples whose direction is undefined (|y| = 0, or not
+  // finite) carry no information and get zero Jacobian entries and residuals.
   constexpr int kBlock = 16;
-  Eigen::Matrix<double, N, kBlock> jb;
-  Eigen::Matrix<double, kBlock, 1> rb;  // sqrt(w) r
+  using Arr = Eigen::Array<double, kBlock, 1>;
+  Arr jr[N];  // the block's Jacobian rows, times sqrt(weight)
+  Arr rb;     // sqrt(weight) r
   const bool weighted = loss.kind != RobustLoss::kNone;
-  int filled = 0;
-  double cost = 0;
-  for (const auto& x : samples) {
-    const Eigen::Vector3d v = (x.template cast<double>() - center) * inv_scale - b;
-    const Eigen::Vector3d y = w * v;
-    const double ny = y.norm();
-    if (!(ny > 0)) continue;  // direction undefined; such a sample carries no information
-    // Two reciprocals instead of a dozen divisions: the loop is bound by their latency.
-    const double inv_ny = 1.0 / ny;
-    const Eigen::Vector3d u = y * inv_ny;
-    const Eigen::Vector3d z = w * u;
-    const double g = z.norm();
-    const double inv_g = 1.0 / g;
-    const double r = (ny - 1.0) * inv_g;
-    const Eigen::Vector3d wz = w * z;
-    const Eigen::Vector3d p = wz - u * u.dot(wz);
-    const double r_g = r * inv_g;
-    auto j = jb.col(filled);
-    j.template head<3>() = (r_g * inv_ny * (w * p) - z) * inv_g;
-    j.template tail<K>() =
-        (sym_pattern<K>(u, v) - r_g * (sym_pattern<K>(z, u) + inv_ny * sym_pattern<K>(p, v))) *
-        inv_g;
-    if (weighted) {
-      double wgt = 1;
-      cost += loss.rho(r, &wgt);
-      const double sw = std::sqrt(wgt);
-      j *= sw;
-      rb(filled) = sw * r;
+  const auto sym = [](const Arr* a, const Arr* c, int k) -> Arr {
+    if constexpr (K == 1) {
+      return a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
     } else {
-      rb(filled) = r;
-      cost += 0.5 * r * r;
+      switch (k) {
+        case 0:
+        case 1:
+        case 2:
+          return a[k] * c[k];
+        case 3:
+          return a[1] * c[2] + a[2] * c[1];
+        case 4:
+          return a[0] * c[2] + a[2] * c[0];
+        default:
+          return a[0] * c[1] + a[1] * c[0];
+      }
     }
-    if (++filled == kBlock) {
-      e->jtj.noalias() += jb * jb.transpose();
-      e->jtr.noalias() += jb * rb;
-      filled = 0;
+  };
+  const auto times_w = [&w](const Arr* a, Arr* out) {
+    for (int i = 0; i < 3; ++i) out[i] = w(i, 0) * a[0] + w(i, 1) * a[1] + w(i, 2) * a[2];
+  };
+  double cost = 0;
+  const std::size_t size = samples.size();
+  for (std::size_t first = 0; first < size; first += kBlock) {
+    const int count = static_cast<int>(std::min<std::size_t>(kBlock, size - first));
+    Arr v[3], y[3], u[3], z[3], wz[3], p[3], wp[3];
+    for (int k = 0; k < kBlock; ++k) {
+      // A short last block repeats its first sample; the copies are masked out below.
+      const Eigen::Vector3d x =
+          (samples[first + static_cast<std::size_t>(k < count ? k : 0)].template cast<double>() -
+           center) *
+              inv_scale -
+          b;
+      v[0](k) = x.x();
+      v[1](k) = x.y();
+      v[2](k) = x.z();
+    }
+    times_w(v, y);
+    const Arr ny = (y[0].square() + y[1].square() + y[2].square()).sqrt();
+    Eigen::Array<bool, kBlock, 1> valid = ny > 0.0;
+    for (int k = count; k < kBlock; ++k) valid(k) = false;
+    const Arr inv_ny = valid.select(ny.inverse(), 0.0);
+    for (int i = 0; i < 3; ++i) u[i] = y[i] * inv_ny;
+    times_w(u, z);
+    const Arr g = (z[0].square() + z[1].square() + z[2].square()).sqrt();
+    const Arr inv_g = valid.select(g.inverse(), 0.0);
+    const Arr r = valid.select((ny - 1.0) * inv_g, 0.0);
+    times_w(z, wz);
+    const Arr uwz = u[0] * wz[0] + u[1] * wz[1] + u[2] * wz[2];
+    for (int i = 0; i < 3; ++i) p[i] = wz[i] - u[i] * uwz;
+    times_w(p, wp);
+    const Arr r_g = r * inv_g;
+    for (int i = 0; i < 3; ++i) jr[i] = valid.select(((r_g * inv_ny) * wp[i] - z[i]) * inv_g, 0.0);
+    for (int k = 0; k < K; ++k)
+      jr[3 + k] =
+          valid.select((sym(u, v, k) - r_g * (sym(z, u, k) + inv_ny * sym(p, v, k))) * inv_g, 0.0);
+    if (weighted) {
+      Arr sw = Arr::Zero();
+      for (int k = 0; k < kBlock; ++k) {
+        if (!valid(k)) continue;
+        double wgt = 1;
+        cost += loss.rho(r(k), &wgt);
+        sw(k) = std::sqrt(wgt);
+      }
+      for (int i = 0; i < N; ++i) jr[i] *= sw;
+      rb = sw * r;
+    } else {
+      rb = r;
+      cost += 0.5 * r.square().sum();
+    }
+    // J^T J (its lower triangle) and J^T r of the block, as dot products over the samples.
+    for (int i = 0; i < N; ++i) {
+      e->jtr(i) += (jr[i] * rb).sum();
+      for (int j = 0; j <= i; ++j) e->jtj(i, j) += (jr[i] * jr[j]).sum();
     }
   }
-  if (filled > 0) {
-    jb.rightCols(kBlock - filled).setZero();
-    rb.tail(kBlock - filled).setZero();
-    e->jtj.noalias() += jb * jb.transpose();
-    e->jtr.noalias() += jb * rb;
-  }
+  const Eigen::Matrix<double, N, N> full = e->jtj.template selfadjointView<Eigen::Lower>();
+  e->jtj = full;
   e->cost = cost;
 }
 
@@ -262,6 +301,7 @@ FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalizati
   }
   const double step_tol = static_cast<double>(options.step_tolerance);
   const double cost_tol = static_cast<double>(options.cost_tolerance);
+  const double se_tol = static_cast<double>(options.standard_error_tolerance);
   double lambda = static_cast<double>(options.initial_lambda);
   FitStatus status = FitStatus::kMaxIterations;
   Evaluation<K> trial;
@@ -269,6 +309,26 @@ FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalizati
     if (cur->cost <= 1e-30 * static_cast<double>(samples.size())) {
       status = FitStatus::kConverged;  // noise-free data: nothing left to reduce
       break;
+    }
+    // The Newton decrement d = g^T (J^T J)^-1 g / 2: the cost decrease the undamped
+    // (Gauss-Newton) step predicts, near the minimum the decrease still available. Stop, without
+    // the pass that would only confirm it, when it is below cost_tolerance of the cost, or when
+    // the step is shorter than standard_error_tolerance standard errors of the estimate: its
+    // covariance is sigma^2 (J^T J)^-1, so the step's length in standard errors is
+    // sqrt(delta^T J^T J delta) / sigma = sqrt(2 d) / sigma.
+    {
+      VecN gn;
+      if (detail::solve_spd<double, N>(cur->jtj, VecN(-cur->jtr), &gn)) {
+        const double decrement = -0.5 * cur->jtr.dot(gn);
+        const double dof = static_cast<double>(samples.size()) - N;
+        const double var = loss.kind != RobustLoss::kNone ? loss.sigma * loss.sigma
+                           : dof > 0                      ? 2.0 * cur->cost / dof
+                                                          : 0.0;
+        if (decrement <= cost_tol * cur->cost || 2.0 * decrement <= se_tol * se_tol * var) {
+          status = FitStatus::kConverged;
+          break;
+        }
+      }
     }
     MatN a = cur->jtj;
     a.diagonal() += lambda * cur->jtj.diagonal();
@@ -377,6 +437,7 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
     bool any = false;
     for (int round = 0; round < kRounds; ++round) {
       loss.t = tuning * sigma_robust;
+      loss.sigma = sigma_robust;
       VecN theta_try = theta;
       Evaluation<K> e;
       double c0 = 0;
@@ -494,6 +555,16 @@ MlFitSummary<Scalar> refine_ml(std::span<const Vector3<Scalar>> samples,
   MlFitSummary<Scalar> s;
   s.samples = samples.size();
   if (samples.size() < static_cast<std::size_t>(parameter_count(options.model) + 1)) return s;
+  if (!options.start_samples.empty()) {
+    MlFitOptions<Scalar> o = options;
+    o.start_samples = {};
+    const MlFitSummary<Scalar> first = refine_ml(options.start_samples, initial, o);
+    if (usable(first.status)) {
+      MlFitSummary<Scalar> all = refine_ml_from(samples, first, options);
+      if (usable(all.status)) return all;
+    }
+    return refine_ml(samples, initial, o);
+  }
   Normalization<Scalar> n;
   if (!compute_normalization(samples, &n)) {
     s.status = all_finite(samples) ? FitStatus::kDegenerate : FitStatus::kNonFinite;
@@ -526,6 +597,16 @@ MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
     MlFitSummary<Scalar> s;
     s.samples = samples.size();
     return s;  // kTooFewSamples
+  }
+  if (!options.start_samples.empty()) {
+    MlFitOptions<Scalar> o = options;
+    o.start_samples = {};
+    const MlFitSummary<Scalar> first = fit_ml(options.start_samples, o);
+    if (usable(first.status)) {
+      MlFitSummary<Scalar> all = refine_ml_from(samples, first, options);
+      if (usable(all.status)) return all;
+    }
+    return fit_ml(samples, o);
   }
   const EllipsoidFitSummary<Scalar> e =
       options.model != ModelKind::kOffset || options.loss != RobustLoss::kNone
@@ -573,6 +654,24 @@ MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
   return refine_ml(samples, sphere.calibration, options);
 }
 
+template <typename Scalar>
+MlFitSummary<Scalar> refine_ml_from(std::span<const Vector3<Scalar>> samples,
+                                    const MlFitSummary<Scalar>& first,
+                                    const MlFitOptions<Scalar>& options) {
+  MlFitOptions<Scalar> o = options;
+  o.start_samples = {};
+  o.loss = first.loss;  // kAuto resolved on the subset
+  if (first.loss != RobustLoss::kNone && !(options.loss_scale > 0)) o.loss_scale = first.loss_scale;
+  MlFitSummary<Scalar> s = refine_ml(samples, first.calibration, o);
+  s.iterations += first.iterations;
+  return s;
+}
+
+template MlFitSummary<float> refine_ml_from(std::span<const Vector3<float>>,
+                                            const MlFitSummary<float>&, const MlFitOptions<float>&);
+template MlFitSummary<double> refine_ml_from(std::span<const Vector3<double>>,
+                                             const MlFitSummary<double>&,
+                                             const MlFitOptions<double>&);
 template MlFitSummary<float> refine_ml(std::span<const Vector3<float>>, const Calibration<float>&,
                                        const MlFitOptions<float>&);
 template MlFitSummary<double> refine_ml(std::span<const Vector3<double>>,

@@ -102,13 +102,22 @@ TEST(MlFit, AtLeastTwiceAsAccurateAsTheAlgebraicFitUnderLimitedTilt) {
   EXPECT_LT(2.0 * rmse_ml, rmse_alg) << "ml " << rmse_ml << " ellipsoid " << rmse_alg;
 }
 
+// The properties hold at the exact minimum: these fits run to the cost tolerance, without the
+// standard-error stopping rule (which may stop up to 2 % of a standard error short of it).
+core::MlFitSummary<double> fit_to_minimum(const Samples& s, ModelKind model) {
+  core::MlFitOptions<double> o;
+  o.model = model;
+  o.standard_error_tolerance = 0;
+  return core::fit_ml<double>(std::span<const Eigen::Vector3d>(s), o);
+}
+
 class MlProperty : public ::testing::Test {
  protected:
   void SetUp() override {
     std::mt19937_64 rng(77);
     truth_ = random_truth(rng, ModelKind::kFull, 1075.0, 4.0, 2.0);
     samples_ = make_samples(truth_, 600, 10.0, rng);
-    base_ = fit(samples_, ModelKind::kFull);
+    base_ = fit_to_minimum(samples_, ModelKind::kFull);
     ASSERT_EQ(base_.status, core::FitStatus::kConverged);
   }
   Calibration<double> truth_;
@@ -120,7 +129,7 @@ TEST_F(MlProperty, TranslationMovesTheOffset) {
   const Eigen::Vector3d t(12345.0, -678.0, 90.0);
   Samples moved = samples_;
   for (auto& x : moved) x += t;
-  const auto r = fit(moved, ModelKind::kFull);
+  const auto r = fit_to_minimum(moved, ModelKind::kFull);
   ASSERT_EQ(r.status, core::FitStatus::kConverged);
   EXPECT_LT((r.calibration.hard_iron - (base_.calibration.hard_iron + t)).norm() / 1075.0, 1e-8);
   EXPECT_LT(rel_err(r.calibration.soft_iron, base_.calibration.soft_iron), 1e-8);
@@ -131,7 +140,7 @@ TEST_F(MlProperty, RotationConjugatesTheSoftIron) {
   const Eigen::Matrix3d rot = random_rotation(rng);
   Samples rotated = samples_;
   for (auto& x : rotated) x = rot * x;
-  const auto r = fit(rotated, ModelKind::kFull);
+  const auto r = fit_to_minimum(rotated, ModelKind::kFull);
   ASSERT_EQ(r.status, core::FitStatus::kConverged);
   EXPECT_LT((r.calibration.hard_iron - rot * base_.calibration.hard_iron).norm() / 1075.0, 1e-8);
   EXPECT_LT(rel_err(r.calibration.soft_iron, rot * base_.calibration.soft_iron * rot.transpose()),
@@ -143,7 +152,7 @@ TEST_F(MlProperty, ScalingScalesOffsetAndField) {
   const double k = 1e-3;  // counts to some other unit
   Samples scaled = samples_;
   for (auto& x : scaled) x *= k;
-  const auto r = fit(scaled, ModelKind::kFull);
+  const auto r = fit_to_minimum(scaled, ModelKind::kFull);
   ASSERT_EQ(r.status, core::FitStatus::kConverged);
   EXPECT_LT(rel_err(r.calibration.hard_iron, k * base_.calibration.hard_iron), 1e-8);
   EXPECT_NEAR(r.calibration.field_strength, k * base_.calibration.field_strength,
@@ -231,6 +240,48 @@ TEST(MlFit, SplitPassesGiveTheSameAnswer) {
   EXPECT_GT(calls, 0);
   EXPECT_LT((split.calibration.hard_iron - single.calibration.hard_iron).norm() / 50.0, 1e-9);
   EXPECT_LT(rel_err(split.calibration.soft_iron, single.calibration.soft_iron), 1e-9);
+}
+
+TEST(MlFit, StartSubsetReachesTheSameMinimum) {
+  // MlFitOptions::start_samples: the fit of every 25th sample, then Levenberg-Marquardt on all,
+  // must land on the minimum the plain fit finds, within a small fraction of the estimate's own
+  // standard error (the stopping rule allows 2 %), with the same loss decision; clean and
+  // with bursts of outliers (kAuto turns Cauchy on in both).
+  for (const bool outliers : {false, true}) {
+    SCOPED_TRACE(outliers ? "with outliers" : "clean");
+    std::mt19937_64 rng(outliers ? 17 : 16);
+    const auto truth = random_truth(rng, ModelKind::kFull, 50.0, 3.0, 1.5);
+    Samples s = make_samples(truth, 200000, 0.5, rng);
+    if (outliers)
+      for (std::size_t i = 50000; i < 56000; ++i) s[i] += Eigen::Vector3d(150.0, -90.0, 40.0);
+    Samples subset;
+    for (std::size_t i = 0; i < s.size(); i += 25) subset.push_back(s[i]);
+    core::MlFitOptions<double> o;
+    o.loss = core::RobustLoss::kAuto;
+    const auto plain = core::fit_ml<double>(std::span<const Eigen::Vector3d>(s), o);
+    o.start_samples = subset;
+    const auto two_stage = core::fit_ml<double>(std::span<const Eigen::Vector3d>(s), o);
+    ASSERT_EQ(plain.status, core::FitStatus::kConverged);
+    ASSERT_EQ(two_stage.status, core::FitStatus::kConverged);
+    EXPECT_EQ(two_stage.loss, plain.loss);
+    EXPECT_EQ(plain.loss, outliers ? core::RobustLoss::kCauchy : core::RobustLoss::kNone);
+    const Eigen::Vector3d sigma = plain.uncertainty.hard_iron_sigma;
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_LT(std::fabs(two_stage.calibration.hard_iron(k) - plain.calibration.hard_iron(k)),
+                0.05 * sigma(k))
+          << "axis " << k;
+      EXPECT_LT(std::fabs(plain.calibration.hard_iron(k) - truth.hard_iron(k)), 5 * sigma(k));
+    }
+    EXPECT_LT(rel_err(two_stage.calibration.soft_iron, plain.calibration.soft_iron), 1e-4);
+    EXPECT_NEAR(two_stage.uncertainty.hard_iron_sigma.norm(), sigma.norm(), 0.02 * sigma.norm());
+    if (!outliers) {
+      // Least squares from the subset's minimum: one or two steps on all samples.
+      core::MlFitOptions<double> sub;
+      sub.loss = core::RobustLoss::kAuto;
+      const auto first = core::fit_ml<double>(std::span<const Eigen::Vector3d>(subset), sub);
+      EXPECT_LE(two_stage.iterations - first.iterations, 2);
+    }
+  }
 }
 
 TEST(MlFit, FloatInstantiationIsAccurate) {

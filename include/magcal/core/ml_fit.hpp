@@ -22,11 +22,13 @@
 // multiplied by 10 after a rejected one.
 //
 // Stopping rules (Status): kConverged when |delta| <= step_tolerance (|theta| + step_tolerance), or
-// the relative cost decrease of an accepted step is below cost_tolerance, or the cost is zero to
-// rounding, or lambda exceeds 1e16 (no direction lowers the cost: a minimum); kMaxIterations after
-// max_iterations passes; kDegenerate when J^T J is singular at the start (the data cannot fix the
-// model) or the damped system stays singular; kNotAnEllipsoid when the start's or the solution's W
-// is not positive definite.
+// the relative cost decrease of an accepted step is below cost_tolerance, or the decrease the
+// Gauss-Newton step predicts (the Newton decrement) is below cost_tolerance of the cost, or that
+// step is shorter than standard_error_tolerance standard errors of the estimate, or the cost is
+// zero to rounding, or lambda exceeds 1e16 (no direction lowers the cost: a minimum);
+// kMaxIterations after max_iterations passes; kDegenerate when J^T J is singular at the start (the
+// data cannot fix the model) or the damped system stays singular; kNotAnEllipsoid when the start's
+// or the solution's W is not positive definite.
 #pragma once
 
 #include <algorithm>
@@ -93,6 +95,11 @@ struct MlFitOptions {
   /// Stop when an accepted step lowers the cost by less than this fraction.
   Scalar cost_tolerance =
       std::max(Scalar(1e-12), Scalar(10) * std::numeric_limits<Scalar>::epsilon());
+  /// Stop when the Gauss-Newton step still to take is shorter than this many standard errors of
+  /// the estimate (its length in the metric of the fit's own covariance, sigma^2 (J^T J)^-1):
+  /// the result then lies within 2 % of a standard error of the exact minimum, which adds 0.04 %
+  /// to its variance. 0 turns this rule off.
+  Scalar standard_error_tolerance = Scalar(0.02);
   Scalar initial_lambda = Scalar(1e-4);
   RobustLoss loss = RobustLoss::kNone;
   Scalar loss_scale = Scalar(0);  ///< sigma of the robust loss, input units; 0 = estimate
@@ -102,6 +109,14 @@ struct MlFitOptions {
   Scalar rejection_sigmas = Scalar(5);  ///< robust fits: |r| > this * sigma is reported rejected
   /// Optional: lets each pass run on several cores (task_runner.hpp). Not owned; may be null.
   const TaskRunner* runner = nullptr;
+  /// Optional, for large inputs: a subset of the samples, evenly spread over them (every k-th,
+  /// say 32,768 in all), chosen by the caller. When it is not empty, fit_ml and refine_ml first
+  /// fit the subset (the start, the kAuto decision, the robust scale, Levenberg-Marquardt to
+  /// convergence), then run Levenberg-Marquardt on all the samples from that solution, with the
+  /// loss it chose and its scale held. The result is the minimum of the same cost over all the
+  /// samples; it takes about two passes over them instead of ten or more. When the subset's fit
+  /// fails, the fit runs on all the samples as without it. Not owned.
+  std::span<const Vector3<Scalar>> start_samples{};
 };
 
 template <typename Scalar>
@@ -133,6 +148,21 @@ template <typename Scalar>
 MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
                             const MlFitOptions<Scalar>& options = {});
 
+/// The second stage of a fit with MlFitOptions::start_samples, for callers that fit the subset
+/// themselves (with a subset of their own, say): Levenberg-Marquardt on all `samples` from
+/// first.calibration, with first's loss (kAuto already resolved) and its scale held. Iterations
+/// add up. options.start_samples is ignored.
+template <typename Scalar>
+MlFitSummary<Scalar> refine_ml_from(std::span<const Vector3<Scalar>> samples,
+                                    const MlFitSummary<Scalar>& first,
+                                    const MlFitOptions<Scalar>& options = {});
+
+extern template MlFitSummary<float> refine_ml_from(std::span<const Vector3<float>>,
+                                                   const MlFitSummary<float>&,
+                                                   const MlFitOptions<float>&);
+extern template MlFitSummary<double> refine_ml_from(std::span<const Vector3<double>>,
+                                                    const MlFitSummary<double>&,
+                                                    const MlFitOptions<double>&);
 extern template MlFitSummary<float> refine_ml(std::span<const Vector3<float>>,
                                               const Calibration<float>&,
                                               const MlFitOptions<float>&);
