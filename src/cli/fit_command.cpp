@@ -45,7 +45,7 @@ struct FitArgs {
   std::string rows;           ///< FIRST:LAST, 1-based sample rows
   std::optional<double> dip;  ///< for the predicted heading error
   bool accept_poor = false;
-  std::string report;  ///< HTML report path
+  std::string report;           ///< HTML report path
   std::size_t max_samples = 0;  ///< 0 = keep every row in memory
 };
 
@@ -368,6 +368,13 @@ int run_fit(FitArgs a) {
       samples = read_both(a, ro, &accel, &info);
       columns = info.mag_column_names;
       select_rows(a.rows, range, &samples, &accel);
+    } else if (a.max_samples == 0 && a.rows.empty()) {
+      // Every row, in one bulk read (split over the cores for a regular file).
+      io::SampleReader reader(a.in.file, ro);
+      reader.read_all(&samples);
+      rows_read = samples.size();
+      info = reader.info();
+      columns = info.mag_column_names;
     } else {
       // Streamed: the rows of --rows only, at most --max-samples of them kept (a
       // coverage-balanced selection beyond that), the streaming methods updated on every row.

@@ -11,14 +11,7 @@ namespace magcal::cli {
 LoadedSamples load_samples(const std::string& path, const io::ReaderOptions& options) {
   io::SampleReader reader(path, options);
   LoadedSamples out;
-  io::Row row;
-  bool accel = false;
-  while (reader.next(row)) {
-    if (out.mag.empty()) accel = reader.info().has_accel;
-    out.mag.push_back(row.mag);
-    if (accel) out.accel.push_back(row.accel);
-    out.lines.push_back(row.line);
-  }
+  reader.read_all(&out.mag, &out.accel, &out.lines);
   out.info = reader.info();
   out.name = reader.name();
   return out;

@@ -12,10 +12,17 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <system_error>
+#include <thread>
 #include <utility>
+
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace magcal::io {
 namespace {
@@ -1072,8 +1079,10 @@ struct SampleReader::Impl {
                            found == 1 ? "" : "s", max_col + 1, which, kSkipHint));
   }
 
-  /// Parses the needed fields of one data line. Returns false (after reporting) on a bad row.
-  template <char Sep>
+  /// Parses the needed fields of one data line. Returns false (after reporting, when Report) on a
+  /// bad row. Without Report it writes no member (read_all's threads call it concurrently) and
+  /// returns false on anything but a plain good row.
+  template <char Sep, bool Report = true>
   bool parse_row(std::string_view line, std::array<double, 6>& vals) {
     const char* p = line.data();
     const char* const e = p + line.size();
@@ -1088,7 +1097,7 @@ struct SampleReader::Impl {
       // p is at the start of field `col`.
       if (p == e && (Sep == ' ' || col > 0)) {
         // End of line (after a trailing separator, or no more whitespace-separated fields).
-        report_too_few(col);
+        if constexpr (Report) report_too_few(col);
         return false;
       }
       const unsigned char r = col < roles.size() ? roles[col] : 0;
@@ -1124,6 +1133,7 @@ struct SampleReader::Impl {
           }
         }
         if (st != NumStatus::kOk) {
+          if constexpr (!Report) return false;
           // Out-of-range needs the exact rule (tiny values underflow to a finite number).
           if (st == NumStatus::kNonFinite) {
             split_fields(line, Sep, fields);
@@ -1150,7 +1160,7 @@ struct SampleReader::Impl {
       }
       // p is at a separator or the end of the line.
       if (p == e) {
-        report_too_few(col + 1);
+        if constexpr (Report) report_too_few(col + 1);
         return false;
       }
       if constexpr (Sep == ' ') {
@@ -1180,16 +1190,19 @@ struct SampleReader::Impl {
         break;
     }
     if (!ok) return false;
-    const Eigen::Vector3d m(vals[0], vals[1], vals[2]);
-    row.mag = remap_mag ? options.axes.apply(m) : m;
-    if (info.has_accel) {
-      const Eigen::Vector3d a(vals[3], vals[4], vals[5]);
-      row.accel = remap_accel ? options.accel_axes.apply(a) : a;
-    } else {
-      row.accel.setZero();
-    }
+    row.mag = mag_of(vals);
+    row.accel = info.has_accel ? accel_of(vals) : Eigen::Vector3d::Zero();
     row.line = number;
     return true;
+  }
+
+  Eigen::Vector3d mag_of(const std::array<double, 6>& vals) const {
+    const Eigen::Vector3d m(vals[0], vals[1], vals[2]);
+    return remap_mag ? options.axes.apply(m) : m;
+  }
+  Eigen::Vector3d accel_of(const std::array<double, 6>& vals) const {
+    const Eigen::Vector3d a(vals[3], vals[4], vals[5]);
+    return remap_accel ? options.accel_axes.apply(a) : a;
   }
 
   bool next(Row& row) {
@@ -1219,6 +1232,293 @@ struct SampleReader::Impl {
     }
     state = State::kDone;
     return false;
+  }
+
+  // ---- read_all: the rest of a regular file in chunks parsed on several threads -------------
+
+  // Asks for transparent huge pages over the untouched output: tens of megabytes faulted in
+  // 4 KiB pages cost more than parsing them (MADV_HUGEPAGE is only a hint; without it, or on
+  // other systems, nothing changes).
+  static void advise_huge_pages(void* data, std::size_t bytes) {
+#ifdef MADV_HUGEPAGE
+    const std::size_t page = std::size_t{2} << 20;
+    const auto first = (reinterpret_cast<std::uintptr_t>(data) + page - 1) & ~(page - 1);
+    const auto last = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(page - 1);
+    if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#else
+    (void)data;
+    (void)bytes;
+#endif
+  }
+
+  struct Sink {
+    std::vector<Eigen::Vector3d>* mag;
+    std::vector<Eigen::Vector3d>* accel;  // may be null
+    std::vector<std::size_t>* lines;      // may be null
+    void push(const Row& r, bool has_accel) const {
+      mag->push_back(r.mag);
+      if (accel && has_accel) accel->push_back(r.accel);
+      if (lines) lines->push_back(r.line);
+    }
+  };
+
+  // What one thread found in its chunk [from, to) of the file.
+  struct Chunk {
+    std::size_t from = 0, to = 0;  // file offsets; `to` is just after a '\n' or the file's end
+    std::size_t lines = 0;         // lines in the chunk (a last one without '\n' included)
+    std::size_t first_line = 0;    // 1-based number of its first line
+    std::size_t out = 0;           // index of its first row in the output
+    std::size_t rows = 0, blank = 0, comment = 0;
+    // The first line the fast path does not take (a bad row, a line longer than the buffer, a
+    // read error): it and everything after it are left to next(), which reports it exactly.
+    bool stopped = false;
+    std::size_t stop_offset = 0, stop_line = 0;
+    std::unique_ptr<char[]> buffer;  // the thread's read buffer, for both passes
+    std::size_t buffer_size = 0;
+  };
+
+  // Reads [from, to) of the file in buffer-sized pieces, calling on_line(line, offset) for each
+  // line (without its '\n'); on_line returns false to stop. Returns false on a read error or a
+  // line longer than the buffer, with *offset at the line that could not be read.
+  template <typename OnLine>
+  static bool for_each_line(int fd, std::size_t from, std::size_t to, std::span<char> buffer,
+                            std::size_t* offset, OnLine&& on_line) {
+    std::size_t pos = from;  // file offset of buffer[0]
+    std::size_t filled = 0;
+    *offset = from;
+    while (pos + filled < to || filled > 0) {
+      if (pos + filled < to && filled < buffer.size()) {
+        const std::size_t want = std::min(buffer.size() - filled, to - pos - filled);
+        const ssize_t got =
+            ::pread(fd, buffer.data() + filled, want, static_cast<off_t>(pos + filled));
+        if (got <= 0) return false;
+        filled += static_cast<std::size_t>(got);
+      }
+      const bool at_end = pos + filled == to;
+      std::size_t b = 0;
+      for (;;) {
+        const char* start = buffer.data() + b;
+        const void* nl = std::memchr(start, '\n', filled - b);
+        std::size_t len;
+        if (nl) {
+          len = static_cast<std::size_t>(static_cast<const char*>(nl) - start);
+        } else if (at_end && b < filled) {
+          len = filled - b;  // the file's last line, without '\n'
+        } else {
+          break;
+        }
+        *offset = pos + b;
+        if (!on_line(std::string_view(start, len))) return true;
+        b += nl ? len + 1 : len;
+      }
+      if (b == 0 && !at_end) return false;  // a line longer than the buffer
+      std::memmove(buffer.data(), buffer.data() + b, filled - b);
+      pos += b;
+      filled -= b;
+      *offset = pos;
+      if (at_end && filled == 0) break;
+    }
+    *offset = to;
+    return true;
+  }
+
+  // Parses chunk c into mag[0 .. c.lines) (and accel, lines when not null): the chunk's own rows.
+  template <char Sep>
+  void parse_chunk(int fd, Chunk& c, Eigen::Vector3d* mag, Eigen::Vector3d* accel,
+                   std::size_t* lines) const {
+    std::size_t line = c.first_line, offset = 0;
+    const std::span<char> buffer(c.buffer.get(), c.buffer_size);
+    const bool ok = for_each_line(fd, c.from, c.to, buffer, &offset, [&](std::string_view l) {
+      if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
+      std::size_t i = 0;
+      while (i < l.size() && is_space(l[i])) ++i;
+      if (i == l.size()) {
+        ++c.blank;
+      } else if (l[i] == '#') {
+        ++c.comment;
+      } else {
+        std::array<double, 6> vals{};
+        // parse_row<Sep, false> reads the column plan and writes nothing else.
+        if (!const_cast<Impl*>(this)->parse_row<Sep, false>(l, vals)) {
+          c.stopped = true;
+          c.stop_line = line;
+          return false;
+        }
+        if (c.rows == c.lines) {  // more lines than pass 1 counted: the file changed meanwhile
+          c.stopped = true;
+          c.stop_line = line;
+          return false;
+        }
+        const std::size_t k = c.rows++;
+        mag[k] = mag_of(vals);
+        if (accel) accel[k] = accel_of(vals);
+        if (lines) lines[k] = line;
+      }
+      ++line;
+      return true;
+    });
+    if (c.stopped || !ok) {
+      c.stopped = true;
+      c.stop_offset = offset;
+      c.stop_line = line;
+    }
+  }
+
+  // Splits what is left of a regular file into chunks at line ends, parses them on `threads`
+  // threads straight into the output, and moves the sequential reader to the end of what they
+  // took. Does nothing for a pipe, a small rest or a file that cannot be examined.
+  void read_bulk(const Sink& out, unsigned threads) {
+    struct stat st {};
+    const int fd = ::fileno(fp);
+    if (fd < 0 || ::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) return;
+    const off_t here = ::ftello(fp);
+    if (here < 0 || static_cast<std::size_t>(here) < end - begin) return;
+    const std::size_t start = static_cast<std::size_t>(here) - (end - begin);
+    const auto size = static_cast<std::size_t>(st.st_size);
+    // Below one buffer (1 MiB unless a test sets it smaller), next() is as fast.
+    if (size < start + buf.size()) return;
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const auto t = static_cast<std::size_t>(std::clamp(threads ? threads : hw, 1u, 16u));
+
+    // Chunk boundaries: just after the first '\n' at or past each even split.
+    std::vector<Chunk> chunks(t);
+    std::vector<char> probe(1 << 16);
+    std::size_t from = start;
+    for (std::size_t k = 0; k < t; ++k) {
+      std::size_t to = size;
+      if (k + 1 < t) {
+        to = std::max(from, start + (size - start) * (k + 1) / t);
+        for (;;) {
+          const ssize_t got = ::pread(fd, probe.data(), probe.size(), static_cast<off_t>(to));
+          if (got <= 0) {
+            to = size;
+            break;
+          }
+          if (const void* nl = std::memchr(probe.data(), '\n', static_cast<std::size_t>(got))) {
+            to += static_cast<std::size_t>(static_cast<const char*>(nl) - probe.data()) + 1;
+            break;
+          }
+          to += static_cast<std::size_t>(got);
+        }
+      }
+      chunks[k].from = from;
+      chunks[k].to = to;
+      from = to;
+    }
+    const auto run = [&](auto&& task) {
+      std::vector<std::thread> workers;
+      for (std::size_t k = 1; k < t; ++k) workers.emplace_back(task, k);
+      task(std::size_t{0});
+      for (auto& w : workers) w.join();
+    };
+    // Pass 1: lines per chunk, so that every chunk knows where its rows and line numbers start.
+    // Buffers that stay in a core's cache: pread copies into them, the parser reads them there.
+    // Allocated here, not in the threads, so that an allocation failure is an exception here.
+    for (auto& c : chunks) {
+      c.buffer_size = std::min(buf.size(), std::size_t{256} << 10);
+      c.buffer = std::make_unique_for_overwrite<char[]>(c.buffer_size);
+    }
+    run([&](std::size_t k) {
+      Chunk& c = chunks[k];
+      const std::span<char> buffer(c.buffer.get(), c.buffer_size);
+      std::size_t pos = c.from;
+      char last = '\n';
+      while (pos < c.to) {
+        const ssize_t got = ::pread(fd, buffer.data(), std::min(buffer.size(), c.to - pos),
+                                    static_cast<off_t>(pos));
+        if (got <= 0) break;  // pass 2 stops here too, and next() reports the error
+        const auto n = static_cast<std::size_t>(got);
+        c.lines += static_cast<std::size_t>(std::count(buffer.begin(), buffer.begin() + n, '\n'));
+        last = buffer[n - 1];
+        pos += n;
+      }
+      if (last != '\n' && pos > c.from) ++c.lines;
+    });
+    std::size_t total = 0;
+    const std::size_t base = out.mag->size();
+    for (auto& c : chunks) {
+      c.first_line = line_no + 1 + total;
+      c.out = base + total;
+      total += c.lines;
+    }
+    // Room for a row per line. Eigen's vectors are not initialised: untouched pages stay
+    // unmapped until a thread writes its rows, so the page faults are spread over the threads.
+    const bool with_accel = out.accel && info.has_accel;
+    out.mag->resize(base + total);
+    const std::size_t accel_base = with_accel ? out.accel->size() : 0;
+    const std::size_t lines_base = out.lines ? out.lines->size() : 0;
+    if (with_accel) out.accel->resize(accel_base + total);
+    if (out.lines) out.lines->resize(lines_base + total);
+    advise_huge_pages(out.mag->data() + base, total * sizeof(Eigen::Vector3d));
+    if (with_accel)
+      advise_huge_pages(out.accel->data() + accel_base, total * sizeof(Eigen::Vector3d));
+    // Pass 2: parse.
+    run([&](std::size_t k) {
+      const std::size_t first = chunks[k].out - base;  // the chunk's first row in this read
+      Eigen::Vector3d* mag = out.mag->data() + base + first;
+      Eigen::Vector3d* accel = with_accel ? out.accel->data() + accel_base + first : nullptr;
+      std::size_t* lines = out.lines ? out.lines->data() + lines_base + first : nullptr;
+      switch (info.separator) {
+        case ',':
+          parse_chunk<','>(fd, chunks[k], mag, accel, lines);
+          break;
+        case ';':
+          parse_chunk<';'>(fd, chunks[k], mag, accel, lines);
+          break;
+        case '\t':
+          parse_chunk<'\t'>(fd, chunks[k], mag, accel, lines);
+          break;
+        default:
+          parse_chunk<' '>(fd, chunks[k], mag, accel, lines);
+          break;
+      }
+    });
+    // Close the gaps (lines that were not rows) in order, up to the first chunk that stopped.
+    std::size_t rows = base, resume = size, resume_line = line_no + total + 1;
+    for (const auto& c : chunks) {
+      if (c.out != rows) {
+        // Rows [from, from + c.rows) of this read move down to `to` (both relative to its start).
+        const auto from = static_cast<std::ptrdiff_t>(c.out - base);
+        const auto to = static_cast<std::ptrdiff_t>(rows - base);
+        const auto n = static_cast<std::ptrdiff_t>(c.rows);
+        const auto move_down = [&](auto& v, std::size_t start) {
+          const auto b = v.begin() + static_cast<std::ptrdiff_t>(start);
+          std::copy(b + from, b + from + n, b + to);
+        };
+        move_down(*out.mag, base);
+        if (with_accel) move_down(*out.accel, accel_base);
+        if (out.lines) move_down(*out.lines, lines_base);
+      }
+      rows += c.rows;
+      info.blank_lines += c.blank;
+      info.comment_lines += c.comment;
+      if (c.stopped) {
+        resume = c.stop_offset;
+        resume_line = c.stop_line;
+        break;
+      }
+    }
+    out.mag->resize(rows);
+    if (with_accel) out.accel->resize(accel_base + rows - base);
+    if (out.lines) out.lines->resize(lines_base + rows - base);
+    // The sequential reader goes on from there: the stopped line, or anything written to the
+    // file since fstat.
+    if (::fseeko(fp, static_cast<off_t>(resume), SEEK_SET) != 0)
+      fail(resume_line, 0, fmt::format("cannot read the file: {}", std::strerror(errno)));
+    begin = end = 0;
+    eof = false;
+    line_no = resume_line - 1;
+  }
+
+  void read_all(const Sink& out, unsigned threads) {
+    Row row;
+    // Detection, and the line it read ahead, go row by row.
+    while (state == State::kDetect || have_pending) {
+      if (!next(row)) return;
+      out.push(row, info.has_accel);
+    }
+    if (state == State::kData) read_bulk(out, threads);
+    while (next(row)) out.push(row, info.has_accel);
   }
 };
 
@@ -1257,6 +1557,10 @@ SampleReader& SampleReader::operator=(SampleReader&&) noexcept = default;
 bool SampleReader::next(Row& row) {
   return impl_->next(row);
 }
+void SampleReader::read_all(std::vector<Eigen::Vector3d>* mag, std::vector<Eigen::Vector3d>* accel,
+                            std::vector<std::size_t>* lines, unsigned threads) {
+  impl_->read_all(Impl::Sink{mag, accel, lines}, threads);
+}
 const ReaderInfo& SampleReader::info() const {
   return impl_->info;
 }
@@ -1268,8 +1572,7 @@ std::vector<Eigen::Vector3d> read_magnetometer(const std::string& path,
                                                const ReaderOptions& options, ReaderInfo* info) {
   SampleReader reader(path, options);
   std::vector<Eigen::Vector3d> out;
-  Row row;
-  while (reader.next(row)) out.push_back(row.mag);
+  reader.read_all(&out);
   if (info) *info = reader.info();
   return out;
 }

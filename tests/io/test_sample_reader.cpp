@@ -885,6 +885,130 @@ TEST(SampleReader, TinyChunksGiveTheSameResult) {
   }
 }
 
+// read_all against next(): a file with everything the data rows may contain (comments, blank
+// lines, CR LF and LF, padded and quoted fields, bad rows, a last line without '\n'), read with
+// chunks and buffers of several sizes, so that chunk boundaries, long lines and bad rows fall
+// everywhere. Rows, line numbers, counts and errors must be the same.
+struct Everything {
+  std::vector<Eigen::Vector3d> mag, accel;
+  std::vector<std::size_t> lines;
+  ReaderInfo info;
+  std::string error;
+};
+
+Everything read_by_rows(const std::string& path, const ReaderOptions& o) {
+  Everything e;
+  SampleReader reader(path, o);
+  Row row;
+  try {
+    while (reader.next(row)) {
+      e.mag.push_back(row.mag);
+      if (reader.info().has_accel) e.accel.push_back(row.accel);
+      e.lines.push_back(row.line);
+    }
+  } catch (const InputError& err) {
+    e.error = err.what();
+  }
+  e.info = reader.info();
+  return e;
+}
+
+Everything read_in_bulk(const std::string& path, const ReaderOptions& o, unsigned threads) {
+  Everything e;
+  SampleReader reader(path, o);
+  try {
+    reader.read_all(&e.mag, &e.accel, &e.lines, threads);
+  } catch (const InputError& err) {
+    e.error = err.what();
+  }
+  e.info = reader.info();
+  return e;
+}
+
+std::string varied_file(bool bad_rows, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::string text = "# log\nrate,100\nt,mx,my,mz,ax,ay,az\n";
+  for (int i = 0; i < 6000; ++i) {
+    const int kind = static_cast<int>(rng() % 100);
+    const std::string eol = rng() % 3 == 0 ? "\r\n" : "\n";
+    if (kind == 0) {
+      text +=
+          "# a comment line long enough to exceed a small read buffer: " + std::string(80, 'c') +
+          eol;
+    } else if (kind == 1) {
+      text += "  " + eol;
+    } else if (kind == 2 && bad_rows) {
+      text += std::to_string(i) + ",1.5,oops,3,0,0,1" + eol;
+    } else if (kind == 3 && bad_rows) {
+      text += std::to_string(i) + ",1.5" + eol;
+    } else if (kind == 4) {
+      text += std::to_string(i) + ", 12.25 ,\"-3e2\",+7,0.5,-0.25,9.75" + eol;
+    } else {
+      text += std::to_string(i) + "," + std::to_string(static_cast<int>(rng() % 20001) - 10000) +
+              "." + std::to_string(rng() % 100) + "," + std::to_string(i % 977) + ",-" +
+              std::to_string(rng() % 5000) + ".5,0.1,0.2," + std::to_string(rng() % 10) + eol;
+    }
+  }
+  text += "1,2,3,4,5,6,7";  // no '\n' at the end
+  return text;
+}
+
+void expect_same(const Everything& a, const Everything& b) {
+  EXPECT_EQ(a.error, b.error);
+  ASSERT_EQ(a.mag.size(), b.mag.size());
+  ASSERT_EQ(a.accel.size(), b.accel.size());
+  ASSERT_EQ(a.lines, b.lines);
+  for (std::size_t i = 0; i < a.mag.size(); ++i) {
+    ASSERT_EQ(a.mag[i], b.mag[i]) << "row " << i;
+    ASSERT_EQ(a.accel[i], b.accel[i]) << "row " << i;
+  }
+  EXPECT_EQ(a.info.blank_lines, b.info.blank_lines);
+  EXPECT_EQ(a.info.comment_lines, b.info.comment_lines);
+  EXPECT_EQ(a.info.bad_rows_skipped, b.info.bad_rows_skipped);
+  EXPECT_EQ(a.info.first_bad_line, b.info.first_bad_line);
+  EXPECT_EQ(a.info.first_bad_message, b.info.first_bad_message);
+}
+
+TEST(SampleReader, ReadAllMatchesRowByRow) {
+  for (const bool bad : {false, true}) {
+    const std::string path = write_temp(varied_file(bad, bad ? 2u : 1u));
+    for (const bool skip : {false, true}) {
+      for (const std::size_t buffer : {std::size_t{64}, std::size_t{4096}, std::size_t{1} << 20}) {
+        ReaderOptions o;
+        o.skip_bad_rows = skip;
+        o.buffer_size = buffer;
+        const Everything ref = read_by_rows(path, o);
+        if (!bad) EXPECT_EQ(ref.error, "");
+        if (bad && !skip) EXPECT_NE(ref.error, "");
+        if (bad && skip) EXPECT_GT(ref.info.bad_rows_skipped, 50u);
+        if (ref.error.empty()) EXPECT_GT(ref.info.comment_lines, 30u);
+        for (const unsigned threads : {1u, 2u, 3u, 7u}) {
+          SCOPED_TRACE(testing::Message() << "bad rows " << bad << ", skip " << skip << ", buffer "
+                                          << buffer << ", threads " << threads);
+          expect_same(read_in_bulk(path, o, threads), ref);
+        }
+      }
+    }
+  }
+}
+
+TEST(SampleReader, ReadAllOfAnErrorFreeFileHasEveryRow) {
+  // The numbers against an independent count: every line after the header is a row.
+  std::string text = "mx,my,mz\n";
+  for (int i = 0; i < 300000; ++i) text += std::to_string(i) + ",0.5,-" + std::to_string(i) + "\n";
+  const std::string path = write_temp(text);
+  std::vector<Eigen::Vector3d> mag;
+  std::vector<std::size_t> lines;
+  SampleReader reader(path, {});
+  reader.read_all(&mag, nullptr, &lines, 2);
+  ASSERT_EQ(mag.size(), 300000u);
+  for (std::size_t i = 0; i < mag.size(); i += 997) {
+    EXPECT_VEC(mag[i], static_cast<double>(i), 0.5, -static_cast<double>(i));
+    EXPECT_EQ(lines[i], i + 2);
+  }
+  EXPECT_EQ(lines.back(), 300001u);
+}
+
 TEST(SampleReader, NoAllocationPerRow) {
   std::string text = "time,mag_x,mag_y,mag_z,acc_x,acc_y,acc_z\n";
   for (int i = 0; i < 20000; ++i)

@@ -7,6 +7,8 @@
 //
 // Streaming: the file is read in chunks (ReaderOptions::buffer_size, 1 MiB by default), lines are
 // split in place and numbers parsed with std::from_chars; no per-row allocation once reading runs.
+// read_all() reads the rest of a regular file in one go, split at line ends over several threads
+// writing straight into the output, with the same rows, counts and errors as next().
 #pragma once
 
 #include <Eigen/Core>
@@ -99,6 +101,15 @@ class SampleReader {
   /// bad or absent header, or when the input has no data rows (such errors are final: later
   /// calls throw the same error again).
   bool next(Row& row);
+  /// Reads every remaining row at once, appending its magnetometer sample to `mag`, its
+  /// accelerometer sample to `accel` (when not null and ReaderInfo::has_accel) and its line to
+  /// `lines` (when not null): the same rows, values, line numbers, counts and errors as calling
+  /// next() until it returns false. The rest of a regular file is split at line ends and parsed
+  /// on `threads` threads (0 = one per hardware thread); a line that is not a plain data row, a
+  /// comment or a blank line, and everything after it, goes through next() as usual, so bad rows
+  /// are reported (or skipped) exactly as there. Standard input is read row by row.
+  void read_all(std::vector<Eigen::Vector3d>* mag, std::vector<Eigen::Vector3d>* accel = nullptr,
+                std::vector<std::size_t>* lines = nullptr, unsigned threads = 0);
   /// Format, header and column choice; complete after the first call to next().
   const ReaderInfo& info() const;
   /// Display name used in messages: the path, or "<stdin>".
