@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
+#include <tuple>
+#include <vector>
 
 #include "../support/synthetic.hpp"
 
@@ -32,6 +35,36 @@ TEST(Coverage, CentresMapToTheirOwnCell) {
   EXPECT_EQ(CoverageMap::cell_of(0, 0, 1), 0);
   EXPECT_EQ(CoverageMap::cell_of(0, 0, -1), 99);
   EXPECT_EQ(CoverageMap::cell_of(0, 0, 0), -1);
+}
+
+TEST(Coverage, SectorsFollowTheAzimuthDefinition) {
+  // cell_of finds a band's sector from the diamond angle; the definition is floor(az cells /
+  // 2 pi) with az = atan2(y, x) in [0, 2 pi). Directions within 1e-12 of a sector boundary, where
+  // rounding may go either way, are left out.
+  std::mt19937_64 rng(7);
+  int checked = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const auto v = magcal::test::random_direction(rng);
+    const int c = CoverageMap::cell_of(v.x(), v.y(), v.z());
+    int band = 0, index = 0;
+    CoverageMap::band_of(c, &band, &index);
+    const int cells = CoverageMap::kBandCells[static_cast<std::size_t>(band)];
+    double az = std::atan2(v.y(), v.x());
+    if (az < 0) az += 2 * M_PI;
+    const double s = az * cells / (2 * M_PI);
+    if (std::fabs(s - std::round(s)) < 1e-12) continue;
+    ASSERT_EQ(index, static_cast<int>(s) % cells) << v.transpose();
+    ++checked;
+  }
+  EXPECT_GT(checked, 199000);
+  // The axes and the quadrant edges.
+  for (const auto& [x, y, want] : std::vector<std::tuple<double, double, double>>{
+           {1, 0, 0}, {0, 1, 0.25}, {-1, 0, 0.5}, {0, -1, 0.75}, {1, -1e-300, 0.999}}) {
+    const int c = CoverageMap::cell_of(x, y, 0.0);
+    int band = 0, index = 0;
+    CoverageMap::band_of(c, &band, &index);
+    EXPECT_EQ(index, static_cast<int>(want * 34)) << x << " " << y;
+  }
 }
 
 TEST(Coverage, APlanarTurnCoversOnlyItsBand) {

@@ -22,6 +22,11 @@ class CoverageMap {
   /// Cells per band, from +z to -z.
   static constexpr std::array<int, kBands> kBandCells = {1, 15, 34, 34, 15, 1};
 
+  /// z of each band's lower edge, 1 - 2 k / 100 after k cells (the last band's is unused).
+  static constexpr std::array<double, kBands> kBandLowerZ = {
+      1.0 - 2.0 * 1 / kCells,  1.0 - 2.0 * 16 / kCells, 1.0 - 2.0 * 50 / kCells,
+      1.0 - 2.0 * 84 / kCells, 1.0 - 2.0 * 99 / kCells, -1.0};
+
   void reset() { counts_.fill(0); }
 
   /// Counts one direction (any non-zero vector: only its direction matters).
@@ -33,29 +38,75 @@ class CoverageMap {
       ++counts_[static_cast<std::size_t>(c)];
   }
 
-  /// The cell of a direction, or -1 for a zero or non-finite vector.
+  /// The cell of a direction, or -1 for a zero or non-finite vector. A band's cell k spans the
+  /// azimuths [2 pi k / cells, 2 pi (k + 1) / cells) of atan2(y, x) taken in [0, 2 pi).
+  /// Written without data-dependent branches: on directions in random order, each mispredicted
+  /// branch would cost more than the arithmetic.
   static int cell_of(double x, double y, double z) {
     const double n = std::sqrt(x * x + y * y + z * z);
     if (!(n > 0) || !std::isfinite(n)) return -1;
-    const double zn = z / n;
-    int first = 0;
-    int cumulative = 0;
-    for (int b = 0; b < kBands; ++b) {
-      cumulative += kBandCells[static_cast<std::size_t>(b)];
-      const double lower = 1.0 - 2.0 * cumulative / kCells;  // z at the band's lower edge
-      if (zn >= lower || b == kBands - 1) {
-        const int cells = kBandCells[static_cast<std::size_t>(b)];
-        double az = std::atan2(y, x);  // [-pi, pi]
-        if (az < 0) az += 2.0 * 3.14159265358979323846;
-        int k = static_cast<int>(az / (2.0 * 3.14159265358979323846) * cells);
-        if (k >= cells) k = cells - 1;
-        return first + k;
-      }
-      first = cumulative;
-    }
-    return -1;
+    int band = 0;  // the number of band edges above z / n
+    for (int b = 0; b + 1 < kBands; ++b)
+      band += z < kBandLowerZ[static_cast<std::size_t>(b)] * n ? 1 : 0;
+    return kBandFirst[static_cast<std::size_t>(band)] + sector_of(x, y, band);
   }
 
+  /// The "diamond angle" of (x, y): a strictly increasing function of atan2(y, x) in [0, 2 pi),
+  /// from 0 to 4 (one per quadrant), found with one division: t = |y| / (|x| + |y|) in the first
+  /// quadrant, 2 - t, 2 + t, 4 - t in the others. Sectors are found by comparing it with their
+  /// boundaries' diamond angles, without the arc tangent (several times cheaper, and exact to
+  /// rounding, since the map from angle to diamond angle preserves order).
+  static double diamond_angle(double x, double y) {
+    const double ax = std::fabs(x), ay = std::fabs(y);
+    const double t = ax + ay > 0 ? ay / (ax + ay) : 0.0;
+    // Quadrant by table, not by branches (random directions would mispredict them).
+    static constexpr double kBase[4] = {2.0, 2.0, 4.0, 0.0};  // [right * 2 + upper]
+    static constexpr double kSign[4] = {1.0, -1.0, -1.0, 1.0};
+    const int q = (x >= 0 ? 2 : 0) + (y >= 0 ? 1 : 0);
+    return kBase[q] + kSign[q] * t;
+  }
+
+ private:
+  static constexpr int kMaxBandCells = 34;
+  /// The first cell of each band.
+  static constexpr std::array<int, kBands> kBandFirst = {0, 1, 16, 50, 84, 99};
+
+  // Diamond angles of the sector boundaries 2 pi j / cells of each band, j = 0 .. cells - 1, and
+  // a sentinel above every diamond angle at j = cells.
+  struct Boundaries {
+    std::array<std::array<double, kMaxBandCells + 1>, kBands> d{};
+    Boundaries() {
+      for (int b = 0; b < kBands; ++b) {
+        const int cells = kBandCells[static_cast<std::size_t>(b)];
+        auto& row = d[static_cast<std::size_t>(b)];
+        for (int j = 0; j < cells; ++j) {
+          const double a = 2.0 * 3.14159265358979323846 * j / cells;
+          row[static_cast<std::size_t>(j)] = diamond_angle(std::cos(a), std::sin(a));
+        }
+        row[0] = 0.0;
+        row[static_cast<std::size_t>(cells)] = 5.0;
+      }
+    }
+  };
+
+  // The sector of band b that azimuth atan2(y, x) falls in: the last boundary at or below its
+  // diamond angle. The diamond angle is within 4.1 degrees of the azimuth (in quarter turns),
+  // less than half the narrowest sector (360 / 34 degrees), so the guess from it is off by at
+  // most one sector, which one comparison each way corrects.
+  static int sector_of(double x, double y, int b) {
+    const int cells = kBandCells[static_cast<std::size_t>(b)];
+    if (cells == 1) return 0;
+    static const Boundaries table;
+    const auto& d = table.d[static_cast<std::size_t>(b)];
+    const double a = diamond_angle(x, y);
+    int k = static_cast<int>(a * 0.25 * cells);
+    k = k < cells ? k : cells - 1;
+    k += a >= d[static_cast<std::size_t>(k + 1)] ? 1 : 0;
+    k -= a < d[static_cast<std::size_t>(k)] ? 1 : 0;
+    return k;
+  }
+
+ public:
   /// Band of a cell (0 = the +z cap) and its index within the band.
   static void band_of(int cell, int* band, int* index) {
     int first = 0;
