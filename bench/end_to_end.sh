@@ -25,18 +25,24 @@ floor=""
 measure() {  # label, command...
   local label=$1; shift
   local times=() rss=0
+  # Wall time of the bare command from bash's microsecond clock (GNU time's %e has 10 ms steps,
+  # about as long as `wc -l` takes here, and its own fork would be timed too); then one more run
+  # under GNU time for the peak RSS.
   for _ in $(seq "$runs"); do
     # magcal fit exits 6 when it fits but rates the result poor (minmax on soft iron): still timed.
-    local rc=0
-    /usr/bin/time -f "%e %M" -o /tmp/magcal_e2e_time "$@" > /dev/null 2> /tmp/magcal_e2e_err || rc=$?
+    local rc=0 t0 t1
+    t0=$EPOCHREALTIME
+    "$@" > /dev/null 2> /tmp/magcal_e2e_err || rc=$?
+    t1=$EPOCHREALTIME
     if [ "$rc" -ne 0 ] && [ "$rc" -ne 6 ]; then cat /tmp/magcal_e2e_err; exit "$rc"; fi
-    read -r t m < <(tail -n 1 /tmp/magcal_e2e_time)  # GNU time may add an exit-status line
-    times+=("$t"); ((m > rss)) && rss=$m
+    times+=("$(echo "$t1 - $t0" | bc -l)")
   done
+  /usr/bin/time -f "%M" -o /tmp/magcal_e2e_time "$@" > /dev/null 2>&1 || true
+  rss=$(tail -n 1 /tmp/magcal_e2e_time)  # GNU time may add an exit-status line before it
   local med
   med=$(printf '%s\n' "${times[@]}" | median)
   [ -n "$floor" ] || floor=$med
-  printf '%-30s median %6.3f s   peak RSS %6.1f MB   %6.1fx wc -l\n' "$label" "$med" \
+  printf '%-30s median %7.4f s   peak RSS %6.1f MB   %6.1fx wc -l\n' "$label" "$med" \
     "$(echo "$rss / 1024" | bc -l)" "$(echo "$med / ($floor + 0.0000001)" | bc -l)"
 }
 
