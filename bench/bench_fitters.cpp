@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "magcal/core/coverage.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
 #include "magcal/core/geomag.hpp"
@@ -138,10 +139,30 @@ void BM_ReadCsv(benchmark::State& st) {
   for (const auto& x : first(n)) std::fprintf(f, "%.2f,%.2f,%.2f\n", x.x(), x.y(), x.z());
   const long bytes = std::ftell(f);
   std::fclose(f);
-  for (auto _ : st) benchmark::DoNotOptimize(magcal::io::read_magnetometer(path, {}));
+  // read_all on st.range(1) threads (what read_magnetometer and magcal fit call, with one per
+  // hardware thread).
+  const auto threads = static_cast<unsigned>(st.range(1));
+  for (auto _ : st) {
+    magcal::io::SampleReader reader(path, {});
+    std::vector<Eigen::Vector3d> mag;
+    reader.read_all(&mag, nullptr, nullptr, threads);
+    benchmark::DoNotOptimize(mag.data());
+  }
   st.SetItemsProcessed(st.iterations() * n);
   st.SetBytesProcessed(st.iterations() * bytes);
   std::remove(path.c_str());
+}
+
+// The coverage map of calibrated samples: apply the calibration, find the cell, count it.
+void BM_CoveragePerSample(benchmark::State& st) {
+  const auto s = first(st.range(0));
+  const auto cal = magcal::core::fit_ellipsoid(s).calibration;
+  for (auto _ : st) {
+    magcal::core::CoverageMap map;
+    for (const auto& x : s) map.update(cal.apply(x));
+    benchmark::DoNotOptimize(map.covered_cells());
+  }
+  st.SetItemsProcessed(st.iterations() * s.size());
 }
 
 // One degree-12 WMM2025 synthesis (value and yearly rates) at a different point each time.
@@ -189,6 +210,7 @@ BENCHMARK(BM_MlAuto)->RangeMultiplier(10)->Range(1000, 1000000)->Unit(benchmark:
 BENCHMARK(BM_MlOnePassPerSample)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RlsUpdate);
 BENCHMARK(BM_RlsUpdateFloat);
-BENCHMARK(BM_ReadCsv)->Arg(1000000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReadCsv)->Args({1000000, 1})->Args({1000000, 2})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CoveragePerSample)->Arg(1000000)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

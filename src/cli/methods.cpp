@@ -83,37 +83,18 @@ MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitSettings& s)
   if (s.model == "offset-2d") return run_circle(samples);
   // Large inputs: the start, the robust decision and the first iterations on every k-th sample,
   // the last iterations on all of them (MlFitOptions::start_samples): the same minimum in about
-  // two passes over the samples instead of ten or more. The subset's own fit starts the same way
-  // from every 4th of its samples.
-  const auto every = [](std::span<const Eigen::Vector3d> from, std::size_t stride) {
-    std::vector<Eigen::Vector3d> out;
-    out.reserve(from.size() / stride + 1);
-    for (std::size_t i = 0; i < from.size(); i += stride) out.push_back(from[i]);
-    return out;
-  };
-  std::vector<Eigen::Vector3d> subset, subset_start;
+  // two passes over the samples instead of ten or more.
+  std::vector<Eigen::Vector3d> subset;
   if (samples.size() >= 4 * kStartSubset) {
-    subset = every(samples, samples.size() / kStartSubset);
-    subset_start = every(subset, 4);
+    const std::size_t stride = samples.size() / kStartSubset;
+    subset.reserve(samples.size() / stride + 1);
+    for (std::size_t i = 0; i < samples.size(); i += stride) subset.push_back(samples[i]);
     o.start_samples = subset;
   }
   MethodRun run;
   run.method = "ml";
   if (s.model != "auto") {
     o.model = parse_model(s.model);
-    if (!subset.empty()) {
-      core::MlFitOptions<double> first_options = o;
-      first_options.start_samples = subset_start;
-      const auto first = core::fit_ml<double>(subset, first_options);
-      if (core::usable(first.status)) {
-        const auto all = core::refine_ml_from<double>(samples, first, o);
-        if (core::usable(all.status)) {
-          take_ml(all, &run);
-          return run;
-        }
-      }
-      o.start_samples = {};
-    }
     take_ml(core::fit_ml(samples, o), &run);
     return run;
   }

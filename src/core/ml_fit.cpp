@@ -546,6 +546,21 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   return s;
 }
 
+// The second stage of a fit with start_samples: Levenberg-Marquardt on all samples from the
+// subset's solution, with its loss (kAuto resolved there) and its scale held.
+template <typename Scalar>
+MlFitSummary<Scalar> refine_ml_from(std::span<const Vector3<Scalar>> samples,
+                                    const MlFitSummary<Scalar>& first,
+                                    const MlFitOptions<Scalar>& options) {
+  MlFitOptions<Scalar> o = options;
+  o.start_samples = {};
+  o.loss = first.loss;  // kAuto resolved on the subset
+  if (first.loss != RobustLoss::kNone && !(options.loss_scale > 0)) o.loss_scale = first.loss_scale;
+  MlFitSummary<Scalar> s = refine_ml(samples, first.calibration, o);
+  s.iterations += first.iterations;
+  return s;
+}
+
 }  // namespace
 
 template <typename Scalar>
@@ -654,24 +669,6 @@ MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
   return refine_ml(samples, sphere.calibration, options);
 }
 
-template <typename Scalar>
-MlFitSummary<Scalar> refine_ml_from(std::span<const Vector3<Scalar>> samples,
-                                    const MlFitSummary<Scalar>& first,
-                                    const MlFitOptions<Scalar>& options) {
-  MlFitOptions<Scalar> o = options;
-  o.start_samples = {};
-  o.loss = first.loss;  // kAuto resolved on the subset
-  if (first.loss != RobustLoss::kNone && !(options.loss_scale > 0)) o.loss_scale = first.loss_scale;
-  MlFitSummary<Scalar> s = refine_ml(samples, first.calibration, o);
-  s.iterations += first.iterations;
-  return s;
-}
-
-template MlFitSummary<float> refine_ml_from(std::span<const Vector3<float>>,
-                                            const MlFitSummary<float>&, const MlFitOptions<float>&);
-template MlFitSummary<double> refine_ml_from(std::span<const Vector3<double>>,
-                                             const MlFitSummary<double>&,
-                                             const MlFitOptions<double>&);
 template MlFitSummary<float> refine_ml(std::span<const Vector3<float>>, const Calibration<float>&,
                                        const MlFitOptions<float>&);
 template MlFitSummary<double> refine_ml(std::span<const Vector3<double>>,

@@ -148,21 +148,6 @@ template <typename Scalar>
 MlFitSummary<Scalar> fit_ml(std::span<const Vector3<Scalar>> samples,
                             const MlFitOptions<Scalar>& options = {});
 
-/// The second stage of a fit with MlFitOptions::start_samples, for callers that fit the subset
-/// themselves (with a subset of their own, say): Levenberg-Marquardt on all `samples` from
-/// first.calibration, with first's loss (kAuto already resolved) and its scale held. Iterations
-/// add up. options.start_samples is ignored.
-template <typename Scalar>
-MlFitSummary<Scalar> refine_ml_from(std::span<const Vector3<Scalar>> samples,
-                                    const MlFitSummary<Scalar>& first,
-                                    const MlFitOptions<Scalar>& options = {});
-
-extern template MlFitSummary<float> refine_ml_from(std::span<const Vector3<float>>,
-                                                   const MlFitSummary<float>&,
-                                                   const MlFitOptions<float>&);
-extern template MlFitSummary<double> refine_ml_from(std::span<const Vector3<double>>,
-                                                    const MlFitSummary<double>&,
-                                                    const MlFitOptions<double>&);
 extern template MlFitSummary<float> refine_ml(std::span<const Vector3<float>>,
                                               const Calibration<float>&,
                                               const MlFitOptions<float>&);
