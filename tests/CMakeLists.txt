@@ -145,3 +145,13 @@ if(MAGCAL_BUILD_DESKTOP AND MAGCAL_INSTALL)
   add_test(NAME find_package_consumer
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
 endif()
+
+# Golden outputs: fit (text and JSON, every method and the main options), apply, heading,
+# simulate and the report's figures on the bundled recording and the test data, pinned in
+# tests/golden/expected/ (tests/golden/check_golden.py; --update rewrites them, for a deliberate
+# change reviewed in the diff).
+if(MAGCAL_BUILD_DESKTOP)
+  add_test(NAME golden_outputs
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/golden/check_golden.py
+                   $<TARGET_FILE:magcal>)
+endif()
