@@ -82,6 +82,24 @@ if(MAGCAL_BUILD_DESKTOP)
                                 PRIVATE fmt::fmt)
   target_compile_options(magcal_io PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
 
+  # The calibration pipeline (fit, gate, quality, verdict) with typed options: every front end
+  # calls it (include/magcal/pipeline/calibrate.hpp, docs/architecture.md).
+  add_library(magcal_pipeline
+              src/pipeline/options.cpp
+              src/pipeline/methods.cpp
+              src/pipeline/quality.cpp
+              src/pipeline/calibrate.cpp
+              src/pipeline/record.cpp)
+  add_library(magcal::pipeline ALIAS magcal_pipeline)
+  set_target_properties(magcal_pipeline PROPERTIES EXPORT_NAME pipeline
+                                                   OUTPUT_NAME magcal_pipeline)
+  target_include_directories(magcal_pipeline
+                             PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                    $<INSTALL_INTERFACE:include>)
+  target_link_libraries(magcal_pipeline PUBLIC magcal::io magcal::core nlohmann_json::nlohmann_json
+                                        PRIVATE fmt::fmt)
+  target_compile_options(magcal_pipeline PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+
   add_executable(magcal
                  src/cli/main.cpp
                  src/cli/fit_command.cpp
@@ -91,11 +109,10 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/simulate_command.cpp
                  src/cli/report_command.cpp
                  src/cli/load_samples.cpp
-                 src/cli/methods.cpp
-                 src/cli/quality.cpp
+                 src/cli/fit_flags.cpp
                  src/cli/geomag_options.cpp
                  src/cli/coverage_report.cpp)
-  target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
+  target_link_libraries(magcal PRIVATE magcal::pipeline magcal::io magcal::core fmt::fmt
                                        nlohmann_json::nlohmann_json CLI11::CLI11)
   target_compile_options(magcal PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
 endif()
@@ -125,7 +142,7 @@ if(MAGCAL_INSTALL)
   include(CMakePackageConfigHelpers)
   set(_targets magcal_core)
   if(MAGCAL_BUILD_DESKTOP)
-    list(APPEND _targets magcal_io magcal)
+    list(APPEND _targets magcal_io magcal_pipeline magcal)
   endif()
   install(TARGETS ${_targets} EXPORT magcalTargets
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

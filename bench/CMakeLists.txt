@@ -9,8 +9,8 @@ add_executable(make_synthetic make_synthetic.cpp)
 target_link_libraries(make_synthetic PRIVATE magcal::core fmt::fmt)
 
 # Accuracy of every method against the truth and the Cramer-Rao bound, and on the real
-# recordings: writes docs/accuracy.md (scripts/accuracy.sh). Runs the methods as `magcal fit` does.
-add_executable(accuracy accuracy.cpp ${PROJECT_SOURCE_DIR}/src/cli/methods.cpp)
-target_include_directories(accuracy PRIVATE ${PROJECT_SOURCE_DIR}/src/cli)
-target_link_libraries(accuracy PRIVATE magcal::core magcal::io fmt::fmt
+# recordings: writes docs/accuracy.md (scripts/accuracy.sh). Runs the methods through the pipeline,
+# as `magcal fit` does.
+add_executable(accuracy accuracy.cpp)
+target_link_libraries(accuracy PRIVATE magcal::pipeline magcal::core magcal::io fmt::fmt
                                        nlohmann_json::nlohmann_json)

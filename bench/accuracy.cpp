@@ -24,12 +24,20 @@
 #include "magcal/core/crb.hpp"
 #include "magcal/core/heading.hpp"
 #include "magcal/io/simulate.hpp"
-#include "methods.hpp"
+#include "magcal/pipeline/calibrate.hpp"
 
 namespace {
 
 using magcal::core::Calibration;
 using magcal::core::ModelKind;
+
+// Every method's name, in the pipeline's order.
+std::vector<std::string> method_names() {
+  std::vector<std::string> names;
+  for (const auto m : magcal::pipeline::kAllMethods)
+    names.emplace_back(magcal::pipeline::to_string(m));
+  return names;
+}
 constexpr double kPi = 3.14159265358979323846, kDeg = kPi / 180.0;
 
 // The simulator's fixed settings for every scenario (io::SimulationOptions).
@@ -104,12 +112,13 @@ std::string synthetic_section(int seeds) {
   }
   // Every CLI method, then `ml` once more with least squares only (--robust none), to show what
   // the default robust loss does.
-  std::vector<std::string> methods = magcal::cli::method_names();
+  std::vector<std::string> methods = method_names();
   methods.push_back("ml --robust none");
-  magcal::cli::FitSettings settings;
-  settings.model = "full";  // the truth has a full soft iron; auto is compared on real data
-  magcal::cli::FitSettings least_squares = settings;
-  least_squares.robust = "none";
+  magcal::pipeline::FitOptions settings;
+  settings.model =
+      ModelKind::kFull;  // the truth has a full soft iron; auto is compared on real data
+  magcal::pipeline::FitOptions least_squares = settings;
+  least_squares.robust = magcal::core::RobustLoss::kNone;
 
   std::vector<std::vector<Tally>> tallies(scenarios.size(), std::vector<Tally>(methods.size()));
   for (std::size_t si = 0; si < scenarios.size(); ++si) {
@@ -146,10 +155,11 @@ std::string synthetic_section(int seeds) {
         Tally& t = tallies[si][mi];
         ++t.runs;
         const bool plain = methods[mi] == "ml --robust none";
-        const auto run =
-            magcal::cli::run_method(plain ? std::string("ml") : methods[mi],
-                                    std::span<const Eigen::Vector3d>(mags.data(), mags.size()),
-                                    plain ? least_squares : settings);
+        magcal::pipeline::FitOptions options = plain ? least_squares : settings;
+        options.method =
+            plain ? magcal::pipeline::Method::kMl : *magcal::pipeline::parse_method(methods[mi]);
+        const auto run = magcal::pipeline::run_method(
+            std::span<const Eigen::Vector3d>(mags.data(), mags.size()), options);
         const Calibration<double> c = run.calibration.with_unit_determinant();
         if (!magcal::core::usable(run.status) || !c.hard_iron.allFinite() ||
             !c.soft_iron.allFinite()) {
@@ -178,7 +188,8 @@ std::string synthetic_section(int seeds) {
       "axis of the raw samples as a percentage of F (0.5 % of 50 uT = 0.25 uT on each of x, y, "
       "z). Outliers: {} % of the samples, in bursts of {} consecutive samples, each burst moved by "
       "{} F in a random direction. Every method runs as `magcal fit --method NAME` does "
-      "(`cli::run_method`); `ml` with `--model full` and the default robust loss, and once more "
+      "(`pipeline::run_method`); `ml` with `--model full` and the default robust loss, and once "
+      "more "
       "with "
       "`--robust none` (least squares).\n\n",
       seeds, seeds, kField, kDipDeg, kOffsetRatio, kSoftIronRatio, kOutlierPercent, kOutlierBurst,
@@ -311,7 +322,7 @@ std::string recordings_section(const std::string& root, const std::string& magca
         "of W) and *|b| / F* of the "
         "`ml` fit. A refused fit shows the reason the program gives (`refused (REASON)` on "
         "stderr).\n\n";
-  const auto& methods = magcal::cli::method_names();
+  const std::vector<std::string> methods = method_names();
   md << "| recording | rows |";
   for (const auto& m : methods) md << " " << m << " std (%) |";
   md << " ml model | coverage | verdict | F | axis ratio | \\|b\\| / F | published |\n|";

@@ -56,6 +56,10 @@ if(MAGCAL_BUILD_DESKTOP)
     io/test_html_report.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
 
+  # The calibration pipeline as a library (magcal::pipeline), against synthetic truths.
+  magcal_add_test(test_pipeline pipeline/test_pipeline.cpp)
+  target_link_libraries(test_pipeline PRIVATE magcal::pipeline magcal::io)
+
   # Issue 4 in the core; uses magcal::io's simulator for the figure-8 motion.
   magcal_add_test(test_quality core/test_quality.cpp)
   target_link_libraries(test_quality PRIVATE magcal::io magcal::core)

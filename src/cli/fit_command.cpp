@@ -12,27 +12,25 @@
 
 #include "commands.hpp"
 #include "coverage_report.hpp"
+#include "fit_flags.hpp"
 #include "geomag_options.hpp"
 #include "input_options.hpp"
 #include "magcal/core/alignment.hpp"
 #include "magcal/core/coverage.hpp"
-#include "magcal/core/residuals.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/bounded_samples.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/input_error.hpp"
 #include "magcal/io/sample_reader.hpp"
-#include "methods.hpp"
-#include "quality.hpp"
-#include "report_command.hpp"
+#include "magcal/pipeline/calibrate.hpp"
+#include "magcal/pipeline/record.hpp"
 
 namespace magcal::cli {
 namespace {
 
 struct FitArgs {
   InputArgs in;
-  std::string method = "ml";
-  FitSettings settings;
+  FitFlags fit;
   double field_strength = 0;
   std::string location, date, geomag_model = "wmm2025", units = "uT";
   std::string sensor = "mag";
@@ -103,24 +101,6 @@ void select_rows(const std::string& spec, const RowRange& r, std::vector<Eigen::
   cut(accel);
 }
 
-io::CalibrationRecord make_record(const MethodRun& run, std::span<const Eigen::Vector3d> samples,
-                                  const std::array<std::string, 3>& columns,
-                                  const std::string& display, const io::AxisRemap& axes,
-                                  const std::string& sensor, const core::CoverageMap& coverage) {
-  io::CalibrationRecord rec;
-  rec.calibration = run.calibration;
-  rec.method = run.method;
-  rec.quality = io::make_quality(core::residual_stats<double>(run.calibration, samples),
-                                 run.iterations, core::to_string(run.status));
-  rec.quality.coverage_percent = coverage.percent();
-  rec.extra = run.extra;
-  rec.extra["input"] = {{"file", display}, {"columns", {columns[0], columns[1], columns[2]}}};
-  rec.extra["sensor"] = sensor == "accel" ? "accelerometer" : "magnetometer";
-  // The frame the calibration lives in: `apply` and `heading` repeat this remap.
-  if (!axes.is_identity()) rec.extra["input"]["axes"] = axes.to_string();
-  return rec;
-}
-
 std::string matrix_rows(const Eigen::Matrix3d& w, const char* indent) {
   std::string out;
   for (int i = 0; i < 3; ++i)
@@ -129,13 +109,12 @@ std::string matrix_rows(const Eigen::Matrix3d& w, const char* indent) {
   return out;
 }
 
-void print_text(const io::CalibrationRecord& rec, const MethodRun& run,
-                const core::CoverageMap& coverage) {
+void print_text(const io::CalibrationRecord& rec, const pipeline::Outcome& out) {
   const auto& c = rec.calibration;
   const auto& q = rec.quality;
   fmt::print("method          {}\n", rec.method);
   fmt::print("model           {}\n", core::to_string(c.model));
-  if (!run.note.empty()) fmt::print("                ({})\n", run.note);
+  if (!out.run.note.empty()) fmt::print("                ({})\n", out.run.note);
   const bool accel = rec.extra.value("sensor", "") == "accelerometer";
   fmt::print("{}[{:.6g}, {:.6g}, {:.6g}]   (input units, subtracted)\n",
              accel ? "bias b          " : "hard iron b     ", c.hard_iron.x(), c.hard_iron.y(),
@@ -149,44 +128,48 @@ void print_text(const io::CalibrationRecord& rec, const MethodRun& run,
   if (q.coverage_percent) {
     fmt::print(
         "coverage        {:.0f} % of the sphere of directions ({} of 100 equal-area cells)\n",
-        *q.coverage_percent, coverage.covered_cells());
-    fmt::print("{}", coverage_map_text(coverage, "                "));
-    for (const auto& m : missing_directions(coverage)) fmt::print("                {}\n", m);
+        *q.coverage_percent, out.coverage.covered_cells());
+    fmt::print("{}", coverage_map_text(out.coverage, "                "));
+    for (const auto& m : missing_directions(out.coverage)) fmt::print("                {}\n", m);
   }
   fmt::print("samples         {}\n", q.samples);
   fmt::print("iterations      {}, status {}\n", q.iterations, q.status);
 }
 
-void print_quality(const Assessment& as, const MethodRun& run) {
+void print_quality(const pipeline::Outcome& out) {
+  const pipeline::MethodRun& run = out.run;
   if (run.loss != core::RobustLoss::kNone)
     fmt::print("outliers        {} rejected (robust loss {}, sigma {:.4g}, |r| > {:.4g})\n",
-               as.outliers.count, core::to_string(run.loss), run.loss_scale,
+               out.outliers.count, core::to_string(run.loss), run.loss_scale,
                run.rejection_threshold);
-  if (!as.outliers.ranges.empty()) {
+  if (!out.outliers.ranges.empty()) {
     std::string r;
-    for (std::size_t i = 0; i < as.outliers.ranges.size() && i < 8; ++i)
-      r += fmt::format("{}{}-{}", i ? ", " : "", as.outliers.ranges[i].first,
-                       as.outliers.ranges[i].second);
-    if (as.outliers.ranges.size() > 8)
-      r += fmt::format(", ... ({} ranges)", as.outliers.ranges.size());
+    for (std::size_t i = 0; i < out.outliers.ranges.size() && i < 8; ++i)
+      r += fmt::format("{}{}-{}", i ? ", " : "", out.outliers.ranges[i].first,
+                       out.outliers.ranges[i].second);
+    if (out.outliers.ranges.size() > 8)
+      r += fmt::format(", ... ({} ranges)", out.outliers.ranges.size());
     fmt::print("                rows {}\n", r);
   }
   if (run.uncertainty && run.uncertainty->valid) {
     const auto& u = run.uncertainty->hard_iron_sigma;
     fmt::print("uncertainty     b 1-sigma [{:.3g}, {:.3g}, {:.3g}]", u.x(), u.y(), u.z());
-    if (as.heading_sigma_deg)
-      fmt::print(", heading {:.3f} deg RMS at dip {:.0f} deg", *as.heading_sigma_deg, as.dip_deg);
+    if (out.heading_sigma_deg)
+      fmt::print(", heading {:.3f} deg RMS at dip {:.0f} deg", *out.heading_sigma_deg, out.dip_deg);
     fmt::print("\n");
   }
-  fmt::print("verdict         {}\n", as.verdict.rating);
-  for (const auto& r : as.verdict.reasons) fmt::print("                - {}\n", r);
+  fmt::print("verdict         {}\n", pipeline::to_string(out.verdict.rating));
+  for (const auto& r : out.verdict.reasons) fmt::print("                - {}\n", r);
 }
 
-void print_compare(std::span<const Eigen::Vector3d> samples, const FitArgs& a) {
+void print_compare(std::span<const Eigen::Vector3d> samples, const pipeline::FitOptions& o) {
   fmt::print("{:<14} {:<9} {:>34} {:>11} {:>9} {:>9} {:>5}  {}\n", "method", "model", "hard iron b",
              "F", "rms %", "std %", "iter", "status");
-  for (const auto& name : method_names()) {
-    const MethodRun run = run_method(name, samples, a.settings);
+  for (const auto method : pipeline::kAllMethods) {
+    pipeline::FitOptions each = o;
+    each.method = method;
+    const pipeline::MethodRun run = pipeline::run_method(samples, each);
+    const char* name = pipeline::to_string(method);
     if (!core::usable(run.status)) {
       fmt::print("{:<14} {:<9} {:>34} {:>11} {:>9} {:>9} {:>5}  {}\n", name, "-", "-", "-", "-",
                  "-", run.iterations, core::to_string(run.status));
@@ -296,115 +279,245 @@ bool add_alignment(io::CalibrationRecord* rec, std::span<const Eigen::Vector3d> 
   return true;
 }
 
-int run_fit(FitArgs a) {
-  io::ReaderOptions ro;
-  try {
-    ro = a.in.reader_options();
-  } catch (const std::invalid_argument& e) {
-    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+// What run_fit knows once the command line is checked: the reader's options and, with --location
+// and --date, the geomagnetic model's field strength and inclination.
+struct Prepared {
+  io::ReaderOptions reader;
+  pipeline::FitOptions fit;
+  std::optional<double> model_field;  ///< the model's F, in --units
+  std::optional<double> model_dip;    ///< its inclination, degrees
+};
+
+// Checks the command line; returns an exit code, or -1 to go on.
+int prepare(FitArgs& a, Prepared* p) {
+  const auto usage = [](const std::string& m) {
+    fmt::print(stderr, "magcal fit: error: {}\n", m);
     return kExitUsage;
-  }
-  std::optional<double> model_field;  // the geomagnetic model's F, in --units
-  std::optional<double> model_dip;    // its inclination, degrees
-  if (!a.location.empty() || !a.date.empty()) {
-    static const std::map<std::string, double> per_nt = {
-        {"nT", 1.0}, {"uT", 1e-3}, {"mT", 1e-6}, {"T", 1e-9}, {"gauss", 1e-5}, {"mG", 1e-2}};
-    try {
+  };
+  try {
+    p->reader = a.in.reader_options();
+    if (!a.location.empty() || !a.date.empty()) {
+      static const std::map<std::string, double> per_nt = {
+          {"nT", 1.0}, {"uT", 1e-3}, {"mT", 1e-6}, {"T", 1e-9}, {"gauss", 1e-5}, {"mG", 1e-2}};
       if (a.location.empty() || a.date.empty())
         throw std::invalid_argument("--location and --date go together");
       if (a.field_strength != 0)
         throw std::invalid_argument("give either --field-strength or --location with --date");
       const core::FieldResult f =
           local_field("fit", parse_location(a.location), a.date, a.geomag_model);
-      model_field = f.value.f_nt * per_nt.at(a.units);
-      model_dip = f.value.inclination_deg;
-      a.field_strength = *model_field;
+      p->model_field = f.value.f_nt * per_nt.at(a.units);
+      p->model_dip = f.value.inclination_deg;
+      a.field_strength = *p->model_field;
       if (!a.quiet)
         fmt::print(stderr, "magcal fit: field strength {:.6g} {} from {} at {} on {}\n",
-                   *model_field, a.units, a.geomag_model, a.location, a.date);
-    } catch (const std::invalid_argument& e) {
-      fmt::print(stderr, "magcal fit: error: {}\n", e.what());
-      return kExitUsage;
+                   *p->model_field, a.units, a.geomag_model, a.location, a.date);
     }
+  } catch (const std::invalid_argument& e) {
+    return usage(e.what());
   }
   if (a.sensor == "accel" && !a.location.empty())
     fmt::print(stderr,
                "magcal fit: note: --location sets a magnetic field strength; ignored for "
                "--sensor accel\n");
   if (a.field_strength != 0) {
-    if (!(a.field_strength > 0) || !std::isfinite(a.field_strength)) {
-      fmt::print(stderr, "magcal fit: error: --field-strength must be a positive number, got {}\n",
-                 a.field_strength);
-      return kExitUsage;
-    }
-    a.settings.field_strength = a.field_strength;
+    if (!(a.field_strength > 0) || !std::isfinite(a.field_strength))
+      return usage(
+          fmt::format("--field-strength must be a positive number, got {}", a.field_strength));
+    a.fit.field_strength = a.field_strength;
   }
-  if (a.max_samples > 0 && a.max_samples < 100) {
-    fmt::print(stderr,
-               "magcal fit: error: --max-samples must be 0 (keep all) or at least 100 (one per "
-               "direction cell), got {}\n",
-               a.max_samples);
-    return kExitUsage;
+  if (a.max_samples > 0 && a.max_samples < 100)
+    return usage(fmt::format(
+        "--max-samples must be 0 (keep all) or at least 100 (one per direction cell), got {}",
+        a.max_samples));
+  if (!(a.fit.forgetting_factor > 0 && a.fit.forgetting_factor <= 1))
+    return usage(
+        fmt::format("--forgetting-factor must be in (0, 1], got {}", a.fit.forgetting_factor));
+  p->fit = a.fit.options();
+  try {
+    pipeline::validate(p->fit);
+  } catch (const pipeline::OptionsError& e) {
+    return usage(flag_message(e));
   }
-  if (!(a.settings.forgetting_factor > 0 && a.settings.forgetting_factor <= 1)) {
-    fmt::print(stderr, "magcal fit: error: --forgetting-factor must be in (0, 1], got {}\n",
-               a.settings.forgetting_factor);
-    return kExitUsage;
-  }
+  return -1;
+}
 
+// The samples as read, with where they came from.
+struct FitInput {
   std::vector<Eigen::Vector3d> samples, accel;  // accel only with --align
   io::ReaderInfo info;
   std::array<std::string, 3> columns;
   RowRange range;
-  std::optional<MethodRun> streamed;   // minmax / ellipsoid-rls, fed every row while reading
-  std::vector<std::size_t> kept_rows;  // rows of a --max-samples selection (else empty)
+  std::optional<pipeline::MethodRun> streamed;  // minmax / ellipsoid-rls, fed every row
+  std::vector<std::size_t> kept_rows;           // rows of a --max-samples selection (else empty)
+};
+
+// Streamed: the rows of --rows only, at most --max-samples of them kept (a coverage-balanced
+// selection beyond that), the streaming methods updated on every row.
+void read_streamed(const FitArgs& a, const Prepared& p, FitInput* in) {
+  io::SampleReader reader(a.in.file, p.reader);
+  io::BoundedSampleSet set(a.max_samples);
+  pipeline::StreamingFit stream(p.fit);
+  io::Row row;
   std::size_t rows_read = 0;
+  while (reader.next(row)) {
+    ++rows_read;
+    if (rows_read < in->range.first) continue;
+    if (rows_read > in->range.last) break;
+    set.add(row.mag);
+    if (stream.active()) stream.update(row.mag);
+  }
+  in->info = reader.info();
+  in->columns = in->info.mag_column_names;
+  check_rows(a.rows, in->range, rows_read);
+  if (set.thinned()) {
+    in->kept_rows = set.rows();
+    for (auto& r : in->kept_rows) r += in->range.first - 1;
+    if (!a.quiet)
+      fmt::print(stderr,
+                 "magcal fit: note: {} rows read; kept a coverage-balanced selection of {} "
+                 "(--max-samples){}\n",
+                 set.seen(), set.samples().size(),
+                 stream.active() ? fmt::format("; {} saw every row", a.fit.method) : "");
+  }
+  in->samples = std::move(set.samples());
+  if (stream.active()) in->streamed = stream.result();
+}
+
+// Reads the input as the options ask. Throws io::InputError, std::invalid_argument.
+void read_input(const FitArgs& a, const Prepared& p, FitInput* in) {
+  in->range = parse_rows(a.rows);
+  if (a.sensor == "accel") {
+    in->samples = read_accelerometer(a, p.reader, &in->info, &in->columns);
+    select_rows(a.rows, in->range, &in->samples, &in->accel);
+  } else if (a.align) {
+    in->samples = read_both(a, p.reader, &in->accel, &in->info);
+    in->columns = in->info.mag_column_names;
+    select_rows(a.rows, in->range, &in->samples, &in->accel);
+  } else if (a.max_samples == 0 && a.rows.empty()) {
+    // Every row, in one bulk read (split over the cores for a regular file).
+    io::SampleReader reader(a.in.file, p.reader);
+    reader.read_all(&in->samples);
+    in->info = reader.info();
+    in->columns = in->info.mag_column_names;
+  } else {
+    read_streamed(a, p, in);
+  }
+}
+
+void print_read_note(const FitArgs& a, const FitInput& in) {
+  const auto& info = in.info;
+  fmt::print(stderr, "magcal fit: read {} {} samples from {} (columns {}, {}, {}",
+             in.samples.size(), a.sensor == "accel" ? "accelerometer" : "magnetometer",
+             a.in.display_name(), in.columns[0], in.columns[1], in.columns[2]);
+  if (info.preamble_lines > 0)
+    fmt::print(stderr, "; skipped {} preamble line{}", info.preamble_lines,
+               info.preamble_lines == 1 ? "" : "s");
+  if (info.bad_rows_skipped > 0)
+    fmt::print(stderr, "; skipped {} unreadable row{} (first at line {})", info.bad_rows_skipped,
+               info.bad_rows_skipped == 1 ? "" : "s", info.first_bad_line);
+  if (!a.rows.empty())
+    fmt::print(stderr, "; kept rows {} to {}", in.range.first,
+               in.range.first + in.samples.size() - 1);
+  fmt::print(stderr, ")\n");
+}
+
+// Notices about the accepted fit: the accelerometer's scale, the iteration limit, and the data's
+// field strength against the geomagnetic model's.
+void print_fit_notes(const FitArgs& a, const Prepared& p, const pipeline::Outcome& out) {
+  const pipeline::MethodRun& run = out.run;
+  if (a.sensor == "accel" && !a.fit.field_strength && !a.quiet)
+    fmt::print(stderr, "magcal fit: accelerometer: |a| = {} ({}); --field-strength G to change\n",
+               out.accelerometer_in_g ? 1.0 : 9.80665,
+               out.accelerometer_in_g ? "the data are in g" : "standard gravity, m/s^2");
+  if (run.status == core::FitStatus::kMaxIterations)
+    fmt::print(stderr,
+               "magcal fit: warning: stopped at the iteration limit ({}) before the stopping "
+               "rule was met; raise --max-iterations\n",
+               run.iterations);
+  if (!p.model_field) return;
+  // The fit's own scale (det W = 1) is the field in the input's units: when the input is already
+  // in --units it should agree with the model.
+  const double ratio = run.fitted_field_strength / *p.model_field;
+  if (std::fabs(ratio - 1.0) > 0.1 && ratio > 0.5 && ratio < 2.0)
+    fmt::print(stderr,
+               "magcal fit: warning: the data's field strength {:.4g} differs from the model's "
+               "{:.4g} {} by {:.0f} %: a magnetically disturbed site, the wrong --units, or a "
+               "sensor scale error\n",
+               run.fitted_field_strength, *p.model_field, a.units, 100.0 * (ratio - 1.0));
+  else if (!(ratio > 0.5 && ratio < 2.0) && !a.quiet)
+    fmt::print(stderr,
+               "magcal fit: note: the input is not in {} (field {:.4g} against {:.4g}); W is "
+               "scaled so that the output is\n",
+               a.units, run.fitted_field_strength, *p.model_field);
+}
+
+// Writes --report and -o; returns an exit code, or -1 to go on.
+int write_outputs(const FitArgs& a, const io::CalibrationRecord& rec, const pipeline::Outcome& out,
+                  std::span<const Eigen::Vector3d> samples, bool write) {
   try {
-    range = parse_rows(a.rows);
-    if (a.sensor == "accel") {
-      samples = read_accelerometer(a, ro, &info, &columns);
-      select_rows(a.rows, range, &samples, &accel);
-    } else if (a.align) {
-      samples = read_both(a, ro, &accel, &info);
-      columns = info.mag_column_names;
-      select_rows(a.rows, range, &samples, &accel);
-    } else if (a.max_samples == 0 && a.rows.empty()) {
-      // Every row, in one bulk read (split over the cores for a regular file).
-      io::SampleReader reader(a.in.file, ro);
-      reader.read_all(&samples);
-      rows_read = samples.size();
-      info = reader.info();
-      columns = info.mag_column_names;
-    } else {
-      // Streamed: the rows of --rows only, at most --max-samples of them kept (a
-      // coverage-balanced selection beyond that), the streaming methods updated on every row.
-      io::SampleReader reader(a.in.file, ro);
-      io::BoundedSampleSet set(a.max_samples);
-      StreamingFit stream(a.method, a.settings);
-      io::Row row;
-      while (reader.next(row)) {
-        ++rows_read;
-        if (rows_read < range.first) continue;
-        if (rows_read > range.last) break;
-        set.add(row.mag);
-        if (stream.active()) stream.update(row.mag);
-      }
-      info = reader.info();
-      columns = info.mag_column_names;
-      check_rows(a.rows, range, rows_read);
-      if (set.thinned()) {
-        kept_rows = set.rows();
-        for (auto& r : kept_rows) r += range.first - 1;
-        if (!a.quiet)
-          fmt::print(stderr,
-                     "magcal fit: note: {} rows read; kept a coverage-balanced selection of {} "
-                     "(--max-samples){}\n",
-                     set.seen(), set.samples().size(),
-                     stream.active() ? fmt::format("; {} saw every row", a.method) : "");
-      }
-      samples = std::move(set.samples());
-      if (stream.active()) streamed = stream.result();
+    if (!a.report.empty()) {
+      io::ReportInput ri = pipeline::report_input(rec, samples, a.in.display_name());
+      ri.coverage = out.coverage;
+      if (!out.outliers.rejected.empty()) ri.rejected = out.outliers.rejected;
+      io::write_report(a.report, ri);
     }
+    if (write) io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
+  } catch (const std::runtime_error& e) {
+    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    return kExitOutput;
+  }
+  return -1;
+}
+
+// The pipeline on the samples read, then the outputs.
+int fit_and_report(const FitArgs& a, const Prepared& p, const FitInput& in) {
+  const std::string display = a.in.display_name();
+  const std::span<const Eigen::Vector3d> span(in.samples);
+  pipeline::CalibrateOptions o;
+  o.fit = p.fit;
+  o.sensor =
+      a.sensor == "accel" ? pipeline::Sensor::kAccelerometer : pipeline::Sensor::kMagnetometer;
+  o.dip_deg = a.dip ? *a.dip : p.model_dip ? *p.model_dip : 60.0;
+  o.first_row = in.range.first;
+  o.rows = in.kept_rows;
+  const pipeline::Outcome out = pipeline::calibrate(span, o, in.streamed ? &*in.streamed : nullptr);
+  if (!out.warning.empty())
+    fmt::print(stderr, "magcal fit: warning: {}: {}\n", display, out.warning);
+  if (!out.accepted()) {
+    fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", pipeline::to_string(out.refusal.kind),
+               display, refusal_message(out.refusal));
+    return kExitRefused;
+  }
+  print_fit_notes(a, p, out);
+  pipeline::InputDescription desc{display, in.columns, p.reader.axes, o.sensor};
+  io::CalibrationRecord rec = pipeline::make_record(out, desc);
+  if (a.align && !add_alignment(&rec, span, in.accel, !a.quiet)) return kExitRefused;
+  const bool poor = out.verdict.rating == pipeline::Verdict::Rating::kPoor;
+  const bool write = !a.output.empty() && (!poor || a.accept_poor);
+  if (const int rc = write_outputs(a, rec, out, span, write); rc >= 0) return rc;
+  if (a.json) {
+    fmt::print("{}\n", io::to_json_string(rec));
+  } else {
+    print_text(rec, out);
+    print_quality(out);
+    if (write) fmt::print("written to      {}\n", a.output);
+  }
+  if (!poor) return kExitOk;
+  fmt::print(stderr, "magcal fit: verdict poor: {}: {}\n", display, out.verdict.reasons.front());
+  if (!a.output.empty() && !a.accept_poor)
+    fmt::print(stderr,
+               "magcal fit: {} not written: the calibration is poor (pass --accept-poor to "
+               "write it anyway)\n",
+               a.output);
+  return kExitPoor;
+}
+
+int run_fit(FitArgs a) {
+  Prepared p;
+  if (const int rc = prepare(a, &p); rc >= 0) return rc;
+  FitInput in;
+  try {
+    read_input(a, p, &in);
   } catch (const io::InputError& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitInput;
@@ -412,130 +525,17 @@ int run_fit(FitArgs a) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitUsage;
   }
-  const std::size_t first_row = range.first;
-  const std::string display = a.in.display_name();
-  if (!a.quiet) {
-    fmt::print(stderr, "magcal fit: read {} {} samples from {} (columns {}, {}, {}", samples.size(),
-               a.sensor == "accel" ? "accelerometer" : "magnetometer", display, columns[0],
-               columns[1], columns[2]);
-    if (info.preamble_lines > 0)
-      fmt::print(stderr, "; skipped {} preamble line{}", info.preamble_lines,
-                 info.preamble_lines == 1 ? "" : "s");
-    if (info.bad_rows_skipped > 0)
-      fmt::print(stderr, "; skipped {} unreadable row{} (first at line {})", info.bad_rows_skipped,
-                 info.bad_rows_skipped == 1 ? "" : "s", info.first_bad_line);
-    if (!a.rows.empty())
-      fmt::print(stderr, "; kept rows {} to {}", first_row, first_row + samples.size() - 1);
-    fmt::print(stderr, ")\n");
-  }
-  const std::span<const Eigen::Vector3d> span(samples);
-
+  if (!a.quiet) print_read_note(a, in);
   try {
     if (a.compare) {
-      print_compare(span, a);
+      print_compare(in.samples, p.fit);
       return kExitOk;
     }
-    CheckedFit checked = fit_checked(span, a.method, a.settings, a.sensor == "mag", display,
-                                     streamed ? &*streamed : nullptr);
-    if (!checked.warning.empty()) fmt::print(stderr, "magcal fit: warning: {}\n", checked.warning);
-    if (!checked.refusal.empty()) {
-      fmt::print(stderr, "magcal fit: refused ({}): {}: {}\n", checked.refusal_kind, display,
-                 checked.refusal);
-      return kExitRefused;
-    }
-    MethodRun& run = checked.run;
-    Assessment& assess = checked.assess;
-    if (a.sensor == "accel" && !a.settings.field_strength) {
-      // |a| = g. Without --field-strength: standard gravity, or 1 when the data are in g, judged
-      // from the fit's own scale.
-      const bool in_g = run.fitted_field_strength > 0.5 && run.fitted_field_strength < 2.0;
-      const double g = in_g ? 1.0 : 9.80665;
-      run.calibration = run.calibration.rescaled_to(g);
-      if (!a.quiet)
-        fmt::print(stderr,
-                   "magcal fit: accelerometer: |a| = {} ({}); --field-strength G to change\n", g,
-                   in_g ? "the data are in g" : "standard gravity, m/s^2");
-    }
-    if (run.status == core::FitStatus::kMaxIterations)
-      fmt::print(stderr,
-                 "magcal fit: warning: stopped at the iteration limit ({}) before the stopping "
-                 "rule was met; raise --max-iterations\n",
-                 run.iterations);
-    if (model_field) {
-      // The fit's own scale (det W = 1) is the field in the input's units: when the input is
-      // already in --units it should agree with the model.
-      const double ratio = run.fitted_field_strength / *model_field;
-      if (std::fabs(ratio - 1.0) > 0.1 && ratio > 0.5 && ratio < 2.0)
-        fmt::print(stderr,
-                   "magcal fit: warning: the data's field strength {:.4g} differs from the "
-                   "model's {:.4g} {} by {:.0f} %: a magnetically disturbed site, the wrong "
-                   "--units, or a sensor scale error\n",
-                   run.fitted_field_strength, *model_field, a.units, 100.0 * (ratio - 1.0));
-      else if (!(ratio > 0.5 && ratio < 2.0) && !a.quiet)
-        fmt::print(stderr,
-                   "magcal fit: note: the input is not in {} (field {:.4g} against {:.4g}); W is "
-                   "scaled so that the output is\n",
-                   a.units, run.fitted_field_strength, *model_field);
-    }
-    core::CoverageMap coverage;
-    for (const auto& x : span) coverage.update(run.calibration.apply(x));
-    io::CalibrationRecord rec =
-        make_record(run, span, columns, display, ro.axes, a.sensor, coverage);
-    if (run.circle) rec.quality.coverage_percent.reset();  // directions of a circle: see plane
-    if (a.align && !add_alignment(&rec, span, accel, !a.quiet)) return kExitRefused;
-
-    // Quality: outliers, uncertainty, verdict (docs/quality.md).
-    assess_quality(&checked, span, first_row,
-                   a.dip       ? *a.dip
-                   : model_dip ? *model_dip
-                               : 60.0,
-                   rec.quality.residual_std_percent, rec.quality.coverage_percent,
-                   a.sensor == "mag", kept_rows);
-    rec.quality.extra = quality_json(assess, run);
-    const bool poor = assess.verdict.rating == "poor";
-
-    if (!a.report.empty()) {
-      io::ReportInput ri = report_input_from_record(rec, span, display);
-      ri.coverage = coverage;
-      if (!assess.outliers.rejected.empty()) ri.rejected = assess.outliers.rejected;
-      try {
-        io::write_report(a.report, ri);
-      } catch (const std::runtime_error& e) {
-        fmt::print(stderr, "magcal fit: error: {}\n", e.what());
-        return kExitOutput;
-      }
-    }
-    const bool write = !a.output.empty() && (!poor || a.accept_poor);
-    if (write) {
-      try {
-        io::write_file_atomically(a.output, io::to_json_string(rec) + "\n");
-      } catch (const std::runtime_error& e) {
-        fmt::print(stderr, "magcal fit: error: {}\n", e.what());
-        return kExitOutput;
-      }
-    }
-    if (a.json) {
-      fmt::print("{}\n", io::to_json_string(rec));
-    } else {
-      print_text(rec, run, coverage);
-      print_quality(assess, run);
-      if (write) fmt::print("written to      {}\n", a.output);
-    }
-    if (poor) {
-      fmt::print(stderr, "magcal fit: verdict poor: {}: {}\n", display,
-                 assess.verdict.reasons.front());
-      if (!a.output.empty() && !a.accept_poor)
-        fmt::print(stderr,
-                   "magcal fit: {} not written: the calibration is poor (pass --accept-poor to "
-                   "write it anyway)\n",
-                   a.output);
-      return kExitPoor;
-    }
-  } catch (const std::invalid_argument& e) {
-    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    return fit_and_report(a, p, in);
+  } catch (const pipeline::OptionsError& e) {
+    fmt::print(stderr, "magcal fit: error: {}\n", flag_message(e));
     return kExitUsage;
   }
-  return kExitOk;
 }
 
 }  // namespace
@@ -558,10 +558,10 @@ void add_fit_command(CLI::App& app, int* exit_code) {
       "uncertainty of b and W, the predicted heading error and a verdict (good, acceptable,\n"
       "poor) with its reasons (docs/quality.md).");
   add_input_options(cmd, &args->in);
-  cmd->add_option("-m,--method", args->method, "Fitting method")
+  cmd->add_option("-m,--method", args->fit.method, "Fitting method")
       ->check(CLI::IsMember(method_names()))
       ->capture_default_str();
-  cmd->add_option("--model", args->settings.model,
+  cmd->add_option("--model", args->fit.model,
                   "ml model: auto (smallest model the data support, by BIC; planar data fall\n"
                   "back to offset-2d), offset (W = I), diagonal, full (symmetric 3x3), offset-2d\n"
                   "(circle fit in the rotation plane, for a device that only turns level)")
@@ -570,14 +570,14 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("-F,--field-strength", args->field_strength,
                   "Scale W so that |m_cal| = F (e.g. 50 for uT, 1 for unit vectors); default:\n"
                   "det(W) = 1 and F in the input's units");
-  cmd->add_flag("--fix-radius", args->settings.fix_radius,
+  cmd->add_flag("--fix-radius", args->fit.fix_radius,
                 "sphere-newton: hold the radius at --field-strength instead of fitting it");
-  cmd->add_option("--max-iterations", args->settings.max_iterations,
+  cmd->add_option("--max-iterations", args->fit.max_iterations,
                   "Iteration limit of sphere-newton and ml (default 50 and 100)");
-  cmd->add_option("--tolerance", args->settings.tolerance,
+  cmd->add_option("--tolerance", args->fit.tolerance,
                   "Stop when the update norm falls below this (normalised units, about the\n"
                   "field radius = 1; default 1e-10)");
-  cmd->add_option("--forgetting-factor", args->settings.forgetting_factor,
+  cmd->add_option("--forgetting-factor", args->fit.forgetting_factor,
                   "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output,
@@ -605,7 +605,7 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--units", args->units, "Units of the model's field strength")
       ->check(CLI::IsMember({"nT", "uT", "mT", "T", "gauss", "mG"}))
       ->capture_default_str();
-  cmd->add_option("--robust", args->settings.robust,
+  cmd->add_option("--robust", args->fit.robust,
                   "ml: robust loss against disturbed samples: auto (Cauchy when more than 0.5 %\n"
                   "of the samples lie beyond 5 sigma), none, huber, cauchy")
       ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))

@@ -1,6 +1,4 @@
 // magcal report: one self-contained HTML page with the calibration and its plots.
-#include "report_command.hpp"
-
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -14,44 +12,25 @@
 #include <string>
 
 #include "commands.hpp"
+#include "fit_flags.hpp"
 #include "input_options.hpp"
 #include "load_samples.hpp"
 #include "magcal/core/coverage.hpp"
 #include "magcal/core/heading.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/io/input_error.hpp"
-#include "methods.hpp"
-#include "quality.hpp"
+#include "magcal/pipeline/calibrate.hpp"
+#include "magcal/pipeline/record.hpp"
 
 namespace magcal::cli {
-
-io::ReportInput report_input_from_record(const io::CalibrationRecord& record,
-                                         std::span<const Eigen::Vector3d> samples,
-                                         const std::string& display_name) {
-  io::ReportInput in;
-  in.input_name = display_name;
-  in.method = record.method;
-  in.calibration = record.calibration;
-  in.residuals = core::residual_stats<double>(record.calibration, samples);
-  in.samples = samples;
-  in.raw_units = record.units;
-  // With det(W) = 1, F is in the input's units; after --field-strength it is in F's own.
-  if (std::fabs(record.calibration.soft_iron.determinant() - 1.0) < 1e-6)
-    in.calibrated_units = record.units;
-  in.quality = io::to_json(record).value("quality", nlohmann::json::object());
-  core::CoverageMap coverage;
-  for (const auto& x : samples) coverage.update(record.calibration.apply(x));
-  in.coverage = coverage;
-  return in;
-}
 
 namespace {
 
 struct ReportArgs {
   InputArgs in;
   std::string calibration, compare_calibration, output;
-  std::string method = "ml";
-  FitSettings settings;
+  FitFlags fit;
+  double dip_deg = 60;
   std::string units;
   std::string time_column, truth_column;
   bool quiet = false;
@@ -184,40 +163,30 @@ int run_report(ReportArgs a) {
     rec = *given;
     notes.push_back(fmt::format("Calibration from {}.", a.calibration));
   } else {
-    CheckedFit checked;
+    pipeline::CalibrateOptions o;
+    o.fit = a.fit.options();
+    o.dip_deg = a.dip_deg;
+    pipeline::Outcome out;
     try {
-      checked = fit_checked(s.mag, a.method, a.settings, true, display);
-    } catch (const std::invalid_argument& e) {
-      return fail(e.what(), kExitUsage);
+      out = pipeline::calibrate(s.mag, o);
+    } catch (const pipeline::OptionsError& e) {
+      return fail(flag_message(e), kExitUsage);
     }
-    if (!checked.refusal.empty())
-      return fail(
-          fmt::format("refused ({}): {}: {}", checked.refusal_kind, display, checked.refusal),
-          kExitRefused);
-    if (!checked.warning.empty()) notes.push_back(fmt::format("Warning: {}.", checked.warning));
-    const MethodRun& run = checked.run;
-    rec.calibration = run.calibration;
-    rec.method = run.method;
-    rec.quality = io::make_quality(core::residual_stats<double>(run.calibration, s.mag),
-                                   run.iterations, core::to_string(run.status));
-    {
-      core::CoverageMap cov;
-      for (const auto& x : s.mag) cov.update(run.calibration.apply(x));
-      if (!run.circle) rec.quality.coverage_percent = cov.percent();
-    }
-    assess_quality(&checked, s.mag, 1, 60.0, rec.quality.residual_std_percent,
-                   rec.quality.coverage_percent);
-    rec.quality.extra = quality_json(checked.assess, run);
-    if (!checked.assess.outliers.rejected.empty())
-      fitted_rejected = checked.assess.outliers.rejected;
-    rec.extra = run.extra;
-    if (!run.note.empty()) notes.push_back(fmt::format("Model: {}.", run.note));
+    if (!out.accepted())
+      return fail(fmt::format("refused ({}): {}: {}", pipeline::to_string(out.refusal.kind),
+                              display, refusal_message(out.refusal)),
+                  kExitRefused);
+    if (!out.warning.empty())
+      notes.push_back(fmt::format("Warning: {}: {}.", display, out.warning));
+    rec = pipeline::make_record(out, {display, s.info.mag_column_names, ro.axes});
+    if (!out.outliers.rejected.empty()) fitted_rejected = out.outliers.rejected;
+    if (!out.run.note.empty()) notes.push_back(fmt::format("Model: {}.", out.run.note));
     notes.push_back(
-        fmt::format("Fitted here with --method {} (no --calibration given).", a.method));
+        fmt::format("Fitted here with --method {} (no --calibration given).", a.fit.method));
   }
   if (!a.units.empty()) rec.units = a.units;
 
-  io::ReportInput in = report_input_from_record(rec, s.mag, display);
+  io::ReportInput in = pipeline::report_input(rec, s.mag, display);
   if (in.coverage) rec.quality.coverage_percent = in.coverage->percent();
   if (given) {
     if (auto q = raw_quality(a.calibration)) in.quality = *q;
@@ -316,12 +285,14 @@ void add_report_command(CLI::App& app, int* exit_code) {
   cmd->add_option("-c,--calibration", args->calibration,
                   "Calibration JSON to show (from 'magcal fit -o'); default: fit the file");
   cmd->add_option("-o,--output", args->output, "The HTML file to write (atomically)")->required();
-  cmd->add_option("-m,--method", args->method, "Fitting method when there is no --calibration")
+  cmd->add_option("-m,--method", args->fit.method, "Fitting method when there is no --calibration")
       ->check(CLI::IsMember(method_names()))
       ->capture_default_str();
-  cmd->add_option("--model", args->settings.model,
-                  "ml model when fitting: auto, offset, diagonal, full")
+  cmd->add_option("--model", args->fit.model, "ml model when fitting: auto, offset, diagonal, full")
       ->check(CLI::IsMember({"auto", "offset", "diagonal", "full"}))
+      ->capture_default_str();
+  cmd->add_option("--dip", args->dip_deg,
+                  "Inclination (deg) for the predicted heading error (as in 'magcal fit')")
       ->capture_default_str();
   cmd->add_option("--units", args->units,
                   "Units of the raw samples for the axis labels (e.g. counts, uT); default:\n"

@@ -103,6 +103,44 @@ TEST_F(ReportCli, SimulatedRecordingHeadingMatchesTheTruth) {
   EXPECT_LT(std::stod(m[1]), 0.3);
 }
 
+// `magcal report` and `magcal fit --report` run the same pipeline as `magcal fit`: on a disturbed
+// recording (robust loss, rejected rows, a poor verdict) every figure the page shows equals the
+// calibration JSON's: b, F, residual std, coverage, rejected count, heading sigma and verdict.
+TEST_F(ReportCli, ReportAndFitGiveTheSameFigures) {
+  const std::string broad32 =
+      MAGCAL_TEST_DATA_DIR "/broad/32_disturbed_attached_magnet_1cm_dec5.csv";
+  const Result fit =
+      run("fit --quiet --json '" + broad32 + "' --report '" + path("fit.html") + "'");
+  ASSERT_EQ(fit.code, 6) << fit.err;  // poor: a quarter of the samples are disturbed
+  const auto cal = nlohmann::json::parse(fit.out);
+  const auto& q = cal["quality"];
+  ASSERT_GT(q["outliers"]["rejected"].get<int>(), 1000);
+  const Result rep = run("report --quiet '" + broad32 + "' -o '" + path("report.html") + "'");
+  ASSERT_EQ(rep.code, 0) << rep.err;
+  for (const std::string page : {"fit.html", "report.html"}) {
+    const std::string html = slurp(path(page));
+    const auto has = [&](const std::string& text) { return html.find(text) != std::string::npos; };
+    EXPECT_TRUE(has("[" + six(cal["hard_iron"][0].get<double>()) + ", " +
+                    six(cal["hard_iron"][1].get<double>()) + ", " +
+                    six(cal["hard_iron"][2].get<double>()) + "]"))
+        << page;
+    EXPECT_TRUE(has(six(cal["field_strength"].get<double>()))) << page;
+    EXPECT_TRUE(has(six(q["residual_std"].get<double>()))) << page;
+    EXPECT_TRUE(has(six(q["coverage_percent"].get<double>()))) << page;
+    EXPECT_TRUE(has("<th>rejected</th><td><span class=\"mono\">" +
+                    std::to_string(q["outliers"]["rejected"].get<int>()) + "</span>"))
+        << page;
+    EXPECT_TRUE(has(six(q["uncertainty"]["heading_sigma_deg"].get<double>()))) << page;
+    for (const auto& reason : q["verdict"]["reasons"]) {
+      std::string r = reason.get<std::string>();
+      // The page escapes HTML; the reasons hold '<' and '>' in "good <= 2 %".
+      for (std::size_t p = 0; (p = r.find('<', p)) != std::string::npos;) r.replace(p, 1, "&lt;");
+      for (std::size_t p = 0; (p = r.find('>', p)) != std::string::npos;) r.replace(p, 1, "&gt;");
+      EXPECT_TRUE(has(r)) << page << ": " << r;
+    }
+  }
+}
+
 TEST_F(ReportCli, ExitCodesAndAtomicOutput) {
   EXPECT_EQ(run("report '" + kQmc + "'").code, 2);  // --output is required
   EXPECT_EQ(run("report '" + path("missing.csv") + "' -o '" + path("r.html") + "'").code, 3);

@@ -149,6 +149,7 @@ def main():
     ap.add_argument("--update", action="store_true")
     ap.add_argument("--rtol", type=float, default=1e-7)
     a = ap.parse_args()
+    a.magcal = os.path.abspath(a.magcal)
     cases = [c for c in load_cases() if not a.case or c[0] in a.case]
     if a.case and len(cases) != len(a.case):
         sys.exit(f"unknown case in {a.case}")

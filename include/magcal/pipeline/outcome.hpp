@@ -1,0 +1,123 @@
+// magcal/pipeline/outcome.hpp - what pipeline::calibrate() returns: one type for every front end.
+//
+// An Outcome is either refused (refusal.kind != kNone: the data cannot support the calibration;
+// refusal.message says why and what to record instead, naming no command-line flag) or accepted,
+// with the calibration and every figure that judges it: residuals, coverage, the samples'
+// geometry, the outliers with their row ranges, the uncertainty, the predicted heading error and
+// the verdict with its reasons (docs/quality.md).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "magcal/core/calibration.hpp"
+#include "magcal/core/circle_fit.hpp"
+#include "magcal/core/coverage.hpp"
+#include "magcal/core/geometry.hpp"
+#include "magcal/core/ml_fit.hpp"
+#include "magcal/core/residuals.hpp"
+#include "magcal/core/types.hpp"
+#include "magcal/pipeline/options.hpp"
+
+namespace magcal::pipeline {
+
+/// One method's fit, before any quality figure: what the fitters return, in one shape.
+struct MethodRun {
+  Method method = Method::kMl;
+  core::Calibration<double> calibration;
+  core::FitStatus status = core::FitStatus::kTooFewSamples;
+  int iterations = 0;
+  double fitted_field_strength = 0;  ///< F before any rescaling to FitOptions::field_strength
+  std::string note;                  ///< e.g. why `auto` chose its model, or the Li-Griffiths step
+  /// ml auto: the criterion of each model (offset, diagonal, full); nullopt where it failed.
+  struct ModelSelection {
+    std::array<std::optional<double>, 3> bic;
+    std::array<core::FitStatus, 3> status{};
+    core::ModelKind chosen = core::ModelKind::kFull;
+  };
+  std::optional<ModelSelection> model_selection;
+  // ml only:
+  std::optional<core::MlUncertainty<double>> uncertainty;  ///< when the fit is usable
+  core::RobustLoss loss = core::RobustLoss::kNone;
+  double loss_scale = 0;           ///< robust sigma, input units
+  double rejection_threshold = 0;  ///< |geometric residual| above this is rejected; 0 = none
+  // model offset-2d only:
+  std::optional<core::CircleFitSummary<double>> circle;
+  bool used_li_griffiths = false;  ///< ellipsoid: the ellipsoid-specific constraint was needed
+};
+
+/// The samples' geometry against their noise (core/geometry.hpp). The noise is the smallest
+/// residual scale of the fits that succeeded: the run's own (ml: its residual sigma), the
+/// algebraic ellipsoid's robust residual sigma, and the circle fit's RMS residual.
+struct GeometryCheck {
+  core::SampleGeometry geometry;
+  core::GeometryKind kind = core::GeometryKind::kVolume;
+  double noise_sigma = 0;  ///< input units
+};
+
+/// Rejected samples of a robust fit (|geometric residual| above the run's rejection threshold).
+struct Outliers {
+  std::vector<bool> rejected;  ///< one per sample; empty when no robust loss rejected any
+  std::size_t count = 0;
+  /// 1-based row ranges [first, last]; gaps of accepted rows up to 0.5 % of the samples (at
+  /// least 5 rows) are merged.
+  std::vector<std::pair<std::size_t, std::size_t>> ranges;
+};
+
+/// good, acceptable or poor, with one reason a criterion that is not good (or "every criterion
+/// is met"), each starting with its own rating.
+struct Verdict {
+  enum class Rating { kGood, kAcceptable, kPoor };
+  Rating rating = Rating::kGood;
+  std::vector<std::string> reasons;
+};
+/// "good", "acceptable", "poor".
+const char* to_string(Verdict::Rating r);
+
+/// Why the data cannot support the calibration. The names (to_string) are the CLI's and the
+/// JSON's: "too_few_samples", "identical", "collinear", "planar", "degenerate",
+/// "not_an_ellipsoid", "non_finite", "ill_conditioned".
+enum class RefusalKind {
+  kNone,
+  kTooFewSamples,
+  kIdentical,
+  kCollinear,
+  kPlanar,
+  kDegenerate,
+  kNotAnEllipsoid,
+  kNonFinite,
+  kIllConditioned,
+};
+const char* to_string(RefusalKind k);
+
+struct Refusal {
+  RefusalKind kind = RefusalKind::kNone;
+  std::string message;  ///< why, and what to record instead
+};
+
+/// The result of pipeline::calibrate().
+struct Outcome {
+  MethodRun run;                    ///< the fit; run.calibration is the calibration to use
+  Refusal refusal;                  ///< kind kNone when accepted
+  GeometryCheck geometry;           ///< always computed
+  bool fell_back_to_2d = false;     ///< ml auto chose offset-2d because the samples are planar
+  std::string warning;              ///< e.g. the fallback to offset-2d; "" when none
+  bool accelerometer_in_g = false;  ///< Sensor::kAccelerometer scaled to |a| = 1 (else 9.80665)
+  // Accepted only:
+  core::ResidualStats<double> residuals;   ///< of every sample, with the final calibration
+  core::CoverageMap coverage;              ///< calibrated directions of every sample
+  std::optional<double> coverage_percent;  ///< empty for offset-2d (see the circle's coverage)
+  Outliers outliers;
+  std::optional<double> heading_sigma_deg;  ///< magnetometer, ml: predicted RMS heading error
+  double dip_deg = 60;                      ///< ... at this inclination
+  Verdict verdict;
+
+  bool accepted() const { return refusal.kind == RefusalKind::kNone; }
+  const core::Calibration<double>& calibration() const { return run.calibration; }
+};
+
+}  // namespace magcal::pipeline

@@ -1,0 +1,50 @@
+#include "fit_flags.hpp"
+
+#include <fmt/format.h>
+
+namespace magcal::cli {
+
+pipeline::FitOptions FitFlags::options() const {
+  pipeline::FitOptions o;
+  o.method = pipeline::parse_method(method).value_or(pipeline::Method::kMl);
+  pipeline::parse_model(model, &o.model);
+  o.robust = pipeline::parse_robust(robust).value_or(core::RobustLoss::kAuto);
+  o.field_strength = field_strength;
+  o.fix_radius = fix_radius;
+  o.max_iterations = max_iterations;
+  o.tolerance = tolerance;
+  o.forgetting_factor = forgetting_factor;
+  return o;
+}
+
+std::vector<std::string> method_names() {
+  std::vector<std::string> names;
+  for (const auto m : pipeline::kAllMethods) names.emplace_back(pipeline::to_string(m));
+  return names;
+}
+
+std::string flag_message(const pipeline::OptionsError& e) {
+  using P = pipeline::OptionsError::Problem;
+  switch (e.problem()) {
+    case P::kFixRadiusWithoutFieldStrength:
+      return "--fix-radius needs --field-strength F (the radius to hold)";
+    case P::kForgettingFactorOutOfRange:
+      return fmt::format("--forgetting-factor: {}", e.what());
+    case P::kFieldStrengthNotPositive:
+      return fmt::format("--field-strength: {}", e.what());
+  }
+  return e.what();
+}
+
+std::string refusal_message(const pipeline::Refusal& r) {
+  switch (r.kind) {
+    case pipeline::RefusalKind::kPlanar:
+      return r.message + " (--model offset-2d)";
+    case pipeline::RefusalKind::kIllConditioned:
+      return r.message + " (--model offset for a smaller model)";
+    default:
+      return r.message;
+  }
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,37 @@
+// The fitting flags of `magcal fit` and `magcal report`, turned into the pipeline's typed options,
+// and the pipeline's errors and refusals turned into messages that name those flags.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "magcal/pipeline/calibrate.hpp"
+
+namespace magcal::cli {
+
+struct FitFlags {
+  std::string method = "ml";
+  std::string model = "auto";
+  std::string robust = "auto";
+  std::optional<double> field_strength;
+  bool fix_radius = false;
+  int max_iterations = 0;
+  double tolerance = 0;
+  double forgetting_factor = 1.0;
+
+  /// The typed options (the names were checked by CLI11 against the pipeline's own).
+  pipeline::FitOptions options() const;
+};
+
+/// Every method name, in the order `--compare` prints them.
+std::vector<std::string> method_names();
+
+/// The options error in the CLI's words: the flags that clash.
+std::string flag_message(const pipeline::OptionsError& e);
+
+/// The refusal's message with the flag that acts on it, where one does.
+std::string refusal_message(const pipeline::Refusal& r);
+
+}  // namespace magcal::cli

@@ -1,0 +1,162 @@
+// pipeline::calibrate(): fit, gate, scale, quality, verdict, in that order.
+#include "magcal/pipeline/calibrate.hpp"
+
+#include <fmt/format.h>
+
+#include "quality.hpp"
+
+namespace magcal::pipeline {
+
+namespace {
+
+// Planar samples under ml auto: the circle fit, when the turn fixes its centre.
+bool fall_back_to_2d(std::span<const Eigen::Vector3d> samples, const CalibrateOptions& o,
+                     Outcome* out) {
+  FitOptions planar_options = o.fit;
+  planar_options.model = core::ModelKind::kOffset2d;
+  MethodRun planar = run_method(samples, planar_options);
+  // Only a turn through at least half the circle fixes its centre; a short arc is refused.
+  // The in-plane spreads of a full turn are R / sqrt(2) each, of a half turn R / 3.2 across it:
+  // samples that spread much less than the radius are a blob or a short arc, not a circle.
+  if (!core::usable(planar.status) || !planar.circle ||
+      planar.circle->angle_coverage_percent < o.thresholds.angle_coverage_acceptable_percent ||
+      planar.circle->radius > 3.5 * out->geometry.geometry.spread(1))
+    return false;
+  out->warning =
+      "the samples lie in one plane; model auto fell back to offset-2d, a 2-D hard-iron "
+      "estimate valid only while the device stays level (verdict poor)";
+  out->run = std::move(planar);
+  out->fell_back_to_2d = true;
+  return true;
+}
+
+RefusalKind refusal_kind_of(core::FitStatus s) {
+  switch (s) {
+    case core::FitStatus::kTooFewSamples:
+      return RefusalKind::kTooFewSamples;
+    case core::FitStatus::kDegenerate:
+      return RefusalKind::kDegenerate;
+    case core::FitStatus::kNotAnEllipsoid:
+      return RefusalKind::kNotAnEllipsoid;
+    case core::FitStatus::kNonFinite:
+      return RefusalKind::kNonFinite;
+    default:
+      return RefusalKind::kNone;
+  }
+}
+
+RefusalKind refusal_kind_of(core::GeometryKind g) {
+  switch (g) {
+    case core::GeometryKind::kIdentical:
+      return RefusalKind::kIdentical;
+    case core::GeometryKind::kCollinear:
+      return RefusalKind::kCollinear;
+    case core::GeometryKind::kPlanar:
+      return RefusalKind::kPlanar;
+    case core::GeometryKind::kVolume:
+      return RefusalKind::kNone;
+  }
+  return RefusalKind::kNone;
+}
+
+// Step 2: the gate, in order: too few samples, the geometry, the fit's status, conditioning.
+void gate(std::span<const Eigen::Vector3d> samples, const CalibrateOptions& o, Outcome* out) {
+  MethodRun& run = out->run;
+  const core::GeometryKind kind = out->geometry.kind;
+  const bool wants_2d = o.fit.method == Method::kMl && o.fit.model == core::ModelKind::kOffset2d;
+  const bool planar_ok = kind == core::GeometryKind::kPlanar && (wants_2d || out->fell_back_to_2d);
+  Refusal& r = out->refusal;
+  if (run.status == core::FitStatus::kTooFewSamples || samples.size() < o.thresholds.min_samples) {
+    run.status = core::FitStatus::kTooFewSamples;
+    r = {RefusalKind::kTooFewSamples, status_refusal(run, samples.size())};
+  } else if (kind != core::GeometryKind::kVolume && !planar_ok) {
+    r = {refusal_kind_of(kind), geometry_refusal(out->geometry)};
+  } else if (!core::usable(run.status)) {
+    r = {refusal_kind_of(run.status), status_refusal(run, samples.size())};
+  } else if (std::string why = conditioning_refusal(run, o.thresholds); !why.empty()) {
+    r = {RefusalKind::kIllConditioned, std::move(why)};
+  }
+}
+
+// Step 3: an accelerometer without a given F is scaled to |a| = g: standard gravity, or 1 when
+// the fit's own scale says the data are in g.
+void scale_accelerometer(const CalibrateOptions& o, Outcome* out) {
+  if (o.sensor != Sensor::kAccelerometer || o.fit.field_strength) return;
+  MethodRun& run = out->run;
+  out->accelerometer_in_g = run.fitted_field_strength > 0.5 && run.fitted_field_strength < 2.0;
+  run.calibration = run.calibration.rescaled_to(out->accelerometer_in_g ? 1.0 : 9.80665);
+}
+
+// Step 4: residuals, coverage, outliers, predicted heading error, verdict.
+void assess(std::span<const Eigen::Vector3d> samples, const CalibrateOptions& o, Outcome* out) {
+  const MethodRun& run = out->run;
+  out->residuals = core::residual_stats<double>(run.calibration, samples);
+  for (const auto& x : samples) out->coverage.update(run.calibration.apply(x));
+  // The directions of a circle say nothing: its own angle coverage is judged instead.
+  if (!run.circle) out->coverage_percent = out->coverage.percent();
+  out->dip_deg = o.dip_deg;
+  out->outliers = find_outliers(samples, run, o.first_row, o.rows);
+  if (o.sensor == Sensor::kMagnetometer)
+    out->heading_sigma_deg = predicted_heading_sigma_deg(run, o.dip_deg);
+  VerdictInputs in;
+  in.residual_std_percent = out->residuals.std_percent;
+  if (out->outliers.count > 0) {
+    // Judge the fit on the samples it kept; the rejected ones are judged by their share.
+    core::ResidualAccumulator<double> kept(run.calibration);
+    for (std::size_t i = 0; i < samples.size(); ++i)
+      if (!out->outliers.rejected[i]) kept.update(samples[i]);
+    in.residual_std_percent = kept.result().std_percent;
+  }
+  in.coverage_percent = out->coverage_percent;
+  if (run.circle) in.angle_coverage_percent = run.circle->angle_coverage_percent;
+  in.heading_sigma_deg = out->heading_sigma_deg;
+  in.dip_deg = o.dip_deg;
+  in.rejected = out->outliers.count;
+  in.samples = samples.size();
+  in.fell_back_to_2d = out->fell_back_to_2d;
+  in.stopped_at_iteration_limit = run.status == core::FitStatus::kMaxIterations;
+  out->verdict = judge(in, o.thresholds);
+}
+
+}  // namespace
+
+Outcome calibrate(std::span<const Eigen::Vector3d> samples, const CalibrateOptions& o,
+                  const MethodRun* streamed) {
+  Outcome out;
+  out.run = streamed ? *streamed : run_method(samples, o.fit);
+  out.geometry = check_geometry(samples, out.run);
+  if (out.geometry.kind == core::GeometryKind::kPlanar && o.fit.method == Method::kMl &&
+      !o.fit.model && o.sensor == Sensor::kMagnetometer)
+    fall_back_to_2d(samples, o, &out);
+  gate(samples, o, &out);
+  if (!out.accepted()) return out;
+  scale_accelerometer(o, &out);
+  assess(samples, o, &out);
+  return out;
+}
+
+const char* to_string(RefusalKind k) {
+  switch (k) {
+    case RefusalKind::kNone:
+      return "none";
+    case RefusalKind::kTooFewSamples:
+      return "too_few_samples";
+    case RefusalKind::kIdentical:
+      return "identical";
+    case RefusalKind::kCollinear:
+      return "collinear";
+    case RefusalKind::kPlanar:
+      return "planar";
+    case RefusalKind::kDegenerate:
+      return "degenerate";
+    case RefusalKind::kNotAnEllipsoid:
+      return "not_an_ellipsoid";
+    case RefusalKind::kNonFinite:
+      return "non_finite";
+    case RefusalKind::kIllConditioned:
+      return "ill_conditioned";
+  }
+  return "unknown";
+}
+
+}  // namespace magcal::pipeline

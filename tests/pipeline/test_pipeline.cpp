@@ -1,0 +1,253 @@
+// The calibration pipeline as a library: pipeline::calibrate() recovers a known truth, refuses
+// data that cannot support a calibration with the right kind, finds the disturbed rows, judges
+// with the thresholds it is given, and its messages name no command-line flag.
+#include "magcal/pipeline/calibrate.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "../support/synthetic.hpp"
+#include "magcal/io/simulate.hpp"
+#include "magcal/pipeline/record.hpp"
+
+namespace {
+
+using magcal::core::ModelKind;
+using magcal::pipeline::CalibrateOptions;
+using magcal::pipeline::Method;
+using magcal::pipeline::Outcome;
+using magcal::pipeline::RefusalKind;
+using magcal::pipeline::Verdict;
+
+// A library message tells what to do in words; the flags are the CLI's to add.
+void expect_no_flag(const std::string& message) {
+  EXPECT_EQ(message.find("--"), std::string::npos) << message;
+}
+
+std::vector<Eigen::Vector3d> tumble(const magcal::core::Calibration<double>& truth, int n,
+                                    double noise, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  return magcal::test::make_samples(truth, n, noise, rng);
+}
+
+TEST(Pipeline, RecoversAKnownFullSoftIronAndJudgesItGood) {
+  std::mt19937_64 rng(11);
+  const auto truth = magcal::test::random_truth(rng, ModelKind::kFull, 50, 2.0, 1.4);
+  const auto samples = tumble(truth, 3000, 0.25, 12);  // 0.5 % of F
+  CalibrateOptions o;
+  o.fit.model = ModelKind::kFull;
+  const Outcome out = magcal::pipeline::calibrate(samples, o);
+  ASSERT_TRUE(out.accepted()) << out.refusal.message;
+  // The ML estimate's error is a few times its Cramer-Rao bound, about 0.01 F here.
+  EXPECT_LT((out.calibration().hard_iron - truth.hard_iron).norm(), 0.05);
+  EXPECT_LT(magcal::test::rel_err(out.calibration().soft_iron, truth.soft_iron), 2e-3);
+  EXPECT_NEAR(out.calibration().field_strength, 50, 0.05);
+  EXPECT_NEAR(out.residuals.std_percent, 0.5, 0.05);
+  EXPECT_EQ(out.residuals.samples, samples.size());
+  ASSERT_TRUE(out.coverage_percent);
+  EXPECT_GT(*out.coverage_percent, 95);
+  ASSERT_TRUE(out.heading_sigma_deg);
+  EXPECT_LT(*out.heading_sigma_deg, 0.1);
+  EXPECT_EQ(out.geometry.kind, magcal::core::GeometryKind::kVolume);
+  EXPECT_EQ(out.verdict.rating, Verdict::Rating::kGood);
+  ASSERT_EQ(out.verdict.reasons.size(), 1u);
+  EXPECT_EQ(out.verdict.reasons[0], "good: every criterion is met");
+}
+
+TEST(Pipeline, ThresholdsDecideTheRating) {
+  std::mt19937_64 rng(3);
+  const auto truth = magcal::test::random_truth(rng, ModelKind::kFull, 50, 1.0, 1.3);
+  const auto samples = tumble(truth, 2000, 0.5, 4);  // residual std 1 % of F
+  CalibrateOptions o;
+  o.thresholds.residual_good_percent = 0.5;
+  o.thresholds.residual_acceptable_percent = 0.8;
+  const Outcome out = magcal::pipeline::calibrate(samples, o);
+  ASSERT_TRUE(out.accepted());
+  EXPECT_EQ(out.verdict.rating, Verdict::Rating::kPoor);
+  ASSERT_FALSE(out.verdict.reasons.empty());
+  EXPECT_EQ(out.verdict.reasons[0].rfind("poor: residual std 1.0", 0), 0u)
+      << out.verdict.reasons[0];
+  o.thresholds.residual_acceptable_percent = 1.5;
+  EXPECT_EQ(magcal::pipeline::calibrate(samples, o).verdict.rating, Verdict::Rating::kAcceptable);
+  for (const auto& r : out.verdict.reasons) expect_no_flag(r);
+}
+
+TEST(Pipeline, RefusesStaticCollinearAndTooFewSamplesWithTheirKind) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> nd;
+  std::vector<Eigen::Vector3d> still, line;
+  for (int i = 0; i < 300; ++i) {
+    still.emplace_back(312 + nd(rng), -40 + nd(rng), 95 + nd(rng));
+    const double t = (i % 60) * 3.0;  // back and forth along (1, 2, -1), noise 1
+    line.emplace_back(312 + t + nd(rng), -40 + 2 * t + nd(rng), 95 - t + nd(rng));
+  }
+  CalibrateOptions o;
+  const Outcome a = magcal::pipeline::calibrate(still, o);
+  EXPECT_EQ(a.refusal.kind, RefusalKind::kIdentical);
+  const Outcome b = magcal::pipeline::calibrate(line, o);
+  EXPECT_EQ(b.refusal.kind, RefusalKind::kCollinear);
+  const std::vector<Eigen::Vector3d> few(still.begin(), still.begin() + 8);
+  o.fit.method = Method::kSphereNewton;
+  const Outcome c = magcal::pipeline::calibrate(few, o);
+  EXPECT_EQ(c.refusal.kind, RefusalKind::kTooFewSamples);
+  EXPECT_EQ(std::string(magcal::pipeline::to_string(c.refusal.kind)), "too_few_samples");
+  for (const Outcome* r : {&a, &b, &c}) {
+    EXPECT_FALSE(r->accepted());
+    EXPECT_FALSE(r->refusal.message.empty());
+    expect_no_flag(r->refusal.message);
+  }
+}
+
+TEST(Pipeline, PlanarTurnFallsBackToTheCircleUnderAutoAndIsRefusedOtherwise) {
+  magcal::io::SimulationOptions s;
+  s.samples = 600;
+  s.seed = 9;
+  s.motion = magcal::io::Motion::kPlanar;
+  s.noise_percent = 0.5;
+  s.soft_iron_ratio = 1;  // W = I: the vertical field then moves the circle along its normal only
+  std::vector<Eigen::Vector3d> samples;
+  const auto sim = magcal::io::simulate(s);
+  for (const auto& x : sim.samples) samples.push_back(x.mag);
+  CalibrateOptions o;  // ml, model auto
+  const Outcome planar = magcal::pipeline::calibrate(samples, o);
+  ASSERT_TRUE(planar.accepted()) << planar.refusal.message;
+  EXPECT_TRUE(planar.fell_back_to_2d);
+  ASSERT_TRUE(planar.run.circle);
+  EXPECT_EQ(planar.calibration().model, ModelKind::kOffset2d);
+  EXPECT_FALSE(planar.coverage_percent);  // a circle's directions are judged by its angle
+  EXPECT_EQ(planar.verdict.rating, Verdict::Rating::kPoor);
+  expect_no_flag(planar.warning);
+  // The in-plane hard iron is the truth's, within a few noise sigmas.
+  const Eigen::Vector3d n = planar.run.circle->normal;
+  const Eigen::Vector3d e = planar.calibration().hard_iron - sim.truth.hard_iron;
+  EXPECT_LT((e - e.dot(n) * n).norm(), 0.05 * s.field);
+  o.fit.method = Method::kEllipsoid;
+  const Outcome refused = magcal::pipeline::calibrate(samples, o);
+  EXPECT_EQ(refused.refusal.kind, RefusalKind::kPlanar);
+  expect_no_flag(refused.refusal.message);
+}
+
+TEST(Pipeline, RobustFitListsTheDisturbedRowsByTheirRowNumbers) {
+  magcal::io::SimulationOptions s;
+  s.samples = 4000;
+  s.seed = 21;
+  s.outliers_percent = 5;
+  s.outlier_burst = 50;
+  s.outlier_scale = 1;
+  const auto sim = magcal::io::simulate(s);
+  std::vector<Eigen::Vector3d> samples;
+  for (const auto& x : sim.samples) samples.push_back(x.mag);
+  CalibrateOptions o;
+  o.first_row = 101;  // the samples start at row 101 of the recording
+  const Outcome out = magcal::pipeline::calibrate(samples, o);
+  ASSERT_TRUE(out.accepted());
+  EXPECT_NE(out.run.loss, magcal::core::RobustLoss::kNone);
+  // Every burst of disturbed samples lies inside one reported range (rows are 1-based, from 101).
+  std::size_t covered = 0;
+  for (std::size_t i = 0; i < sim.samples.size(); ++i) {
+    if (!sim.samples[i].outlier) continue;
+    const std::size_t row = 101 + i;
+    for (const auto& [first, last] : out.outliers.ranges)
+      if (row >= first && row <= last) {
+        ++covered;
+        break;
+      }
+  }
+  EXPECT_GT(covered, sim.outliers * 95 / 100) << covered << " of " << sim.outliers;
+  EXPECT_NEAR(static_cast<double>(out.outliers.count), static_cast<double>(sim.outliers),
+              0.2 * sim.outliers);
+  EXPECT_LT((out.calibration().with_unit_determinant().hard_iron - sim.truth.hard_iron).norm(),
+            0.02 * s.field);
+}
+
+TEST(Pipeline, AccelerometerIsScaledToGravity) {
+  std::mt19937_64 rng(8);
+  auto truth = magcal::test::random_truth(rng, ModelKind::kDiagonal, 1.0, 0.05, 1.05);
+  const auto in_g = tumble(truth, 1000, 0.002, 9);
+  CalibrateOptions o;
+  o.sensor = magcal::pipeline::Sensor::kAccelerometer;
+  const Outcome g = magcal::pipeline::calibrate(in_g, o);
+  ASSERT_TRUE(g.accepted());
+  EXPECT_TRUE(g.accelerometer_in_g);
+  EXPECT_DOUBLE_EQ(g.calibration().field_strength, 1.0);
+  EXPECT_FALSE(g.heading_sigma_deg);  // no heading from an accelerometer
+  truth.field_strength = 9.80665;
+  truth.hard_iron *= 9.80665;
+  const Outcome ms2 = magcal::pipeline::calibrate(tumble(truth, 1000, 0.02, 9), o);
+  ASSERT_TRUE(ms2.accepted());
+  EXPECT_FALSE(ms2.accelerometer_in_g);
+  EXPECT_DOUBLE_EQ(ms2.calibration().field_strength, 9.80665);
+}
+
+TEST(Pipeline, StreamingFitEqualsTheBatchRun) {
+  std::mt19937_64 rng(2);
+  const auto truth = magcal::test::random_truth(rng, ModelKind::kDiagonal, 50, 1.0, 1.3);
+  const auto samples = tumble(truth, 1500, 0.2, 3);
+  for (const Method m : {Method::kMinMax, Method::kEllipsoidRls}) {
+    magcal::pipeline::FitOptions f;
+    f.method = m;
+    magcal::pipeline::StreamingFit stream(f);
+    ASSERT_TRUE(stream.active());
+    for (const auto& x : samples) stream.update(x);
+    const auto a = stream.result(), b = magcal::pipeline::run_method(samples, f);
+    EXPECT_EQ(a.calibration.hard_iron, b.calibration.hard_iron) << to_string(m);
+    EXPECT_EQ(a.calibration.soft_iron, b.calibration.soft_iron) << to_string(m);
+  }
+  magcal::pipeline::FitOptions ml;
+  EXPECT_FALSE(magcal::pipeline::StreamingFit(ml).active());
+}
+
+TEST(Pipeline, OptionsThatCannotWorkTogetherAreAnOptionsError) {
+  magcal::pipeline::FitOptions f;
+  f.method = Method::kSphereNewton;
+  f.fix_radius = true;
+  try {
+    magcal::pipeline::validate(f);
+    FAIL() << "fix_radius without a field strength was accepted";
+  } catch (const magcal::pipeline::OptionsError& e) {
+    EXPECT_EQ(e.problem(), magcal::pipeline::OptionsError::Problem::kFixRadiusWithoutFieldStrength);
+    expect_no_flag(e.what());
+  }
+  f.fix_radius = false;
+  f.forgetting_factor = 1.5;
+  EXPECT_THROW(magcal::pipeline::validate(f), magcal::pipeline::OptionsError);
+  f.forgetting_factor = 1;
+  f.field_strength = -2;
+  EXPECT_THROW(magcal::pipeline::validate(f), magcal::pipeline::OptionsError);
+}
+
+TEST(Pipeline, NamesReadBack) {
+  for (const Method m : magcal::pipeline::kAllMethods)
+    EXPECT_EQ(magcal::pipeline::parse_method(magcal::pipeline::to_string(m)), m);
+  EXPECT_FALSE(magcal::pipeline::parse_method("ransac"));
+  magcal::pipeline::ModelChoice model = ModelKind::kFull;
+  ASSERT_TRUE(magcal::pipeline::parse_model("auto", &model));
+  EXPECT_FALSE(model);
+  ASSERT_TRUE(magcal::pipeline::parse_model("offset-2d", &model));
+  EXPECT_EQ(model, ModelKind::kOffset2d);
+  EXPECT_FALSE(magcal::pipeline::parse_model("sphere", &model));
+  EXPECT_EQ(magcal::pipeline::parse_robust("cauchy"), magcal::core::RobustLoss::kCauchy);
+}
+
+TEST(Pipeline, RecordCarriesTheOutcomesFigures) {
+  std::mt19937_64 rng(17);
+  const auto truth = magcal::test::random_truth(rng, ModelKind::kFull, 50, 1.0, 1.3);
+  const auto samples = tumble(truth, 2000, 0.25, 18);
+  const Outcome out = magcal::pipeline::calibrate(samples, {});
+  ASSERT_TRUE(out.accepted());
+  const auto rec = magcal::pipeline::make_record(out, {"sim.csv", {"mx", "my", "mz"}});
+  EXPECT_EQ(rec.method, "ml");
+  EXPECT_EQ(rec.calibration.hard_iron, out.calibration().hard_iron);
+  EXPECT_EQ(rec.quality.samples, samples.size());
+  EXPECT_DOUBLE_EQ(rec.quality.residual_std_percent, out.residuals.std_percent);
+  EXPECT_EQ(rec.quality.extra["verdict"]["rating"], "good");
+  EXPECT_EQ(rec.extra["input"]["file"], "sim.csv");
+  EXPECT_EQ(rec.extra["model_selection"]["chosen"], "full");
+  EXPECT_DOUBLE_EQ(rec.quality.extra["uncertainty"]["heading_sigma_deg"].get<double>(),
+                   *out.heading_sigma_deg);
+}
+
+}  // namespace
