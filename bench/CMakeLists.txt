@@ -2,7 +2,8 @@ find_package(benchmark REQUIRED)
 
 # Google Benchmark targets: figures go to docs/performance.md (never timed tests).
 add_executable(bench_fitters bench_fitters.cpp)
-target_link_libraries(bench_fitters PRIVATE magcal::core magcal::io benchmark::benchmark)
+target_link_libraries(bench_fitters PRIVATE magcal::pipeline magcal::core magcal::io
+                                            benchmark::benchmark)
 
 # Writes a synthetic recording with known truth for the end-to-end timing script.
 add_executable(make_synthetic make_synthetic.cpp)

@@ -18,6 +18,7 @@
 #include "magcal/core/model_selection.hpp"
 #include "magcal/core/sphere_fit.hpp"
 #include "magcal/io/sample_reader.hpp"
+#include "magcal/pipeline/calibrate.hpp"
 
 namespace {
 
@@ -97,6 +98,15 @@ void BM_MlAuto(benchmark::State& st) {
 // One LM iteration = one pass; refine_ml from the answer with max_iterations = 1 times one pass
 // plus the start evaluation: 2 passes (the stopping rules that would end it at the start without
 // a step are turned off). Reported per sample.
+// The whole pipeline as `magcal fit` runs it (ml auto, gate, outliers, verdict): against BM_MlAuto
+// on the same samples it prices the checks around the fit.
+void BM_Pipeline(benchmark::State& st) {
+  const auto x = first(static_cast<std::size_t>(st.range(0)));
+  const magcal::pipeline::CalibrateOptions o;
+  for (auto _ : st) benchmark::DoNotOptimize(magcal::pipeline::calibrate(x, o));
+  st.SetItemsProcessed(st.iterations() * st.range(0));
+}
+
 void BM_MlOnePassPerSample(benchmark::State& st) {
   const auto s = first(st.range(0));
   const auto start = magcal::core::fit_ml(s).calibration;
@@ -207,6 +217,7 @@ BENCHMARK(BM_EllipsoidRls)
 BENCHMARK(BM_Ellipsoid)->RangeMultiplier(10)->Range(1000, 1000000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlFull)->RangeMultiplier(10)->Range(1000, 1000000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlAuto)->RangeMultiplier(10)->Range(1000, 1000000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pipeline)->RangeMultiplier(10)->Range(1000, 1000000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlOnePassPerSample)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RlsUpdate);
 BENCHMARK(BM_RlsUpdateFloat);
