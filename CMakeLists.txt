@@ -68,6 +68,10 @@ if(MAGCAL_BUILD_DESKTOP)
 
   add_library(magcal_io
               src/io/sample_reader.cpp
+              src/io/text_fields.cpp
+              src/io/header_columns.cpp
+              src/io/axis_remap.cpp
+              src/io/bulk_reader_posix.cpp
               src/io/calibration_json.cpp
               src/io/atomic_file.cpp
               src/io/simulate.cpp

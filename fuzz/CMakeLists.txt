@@ -12,8 +12,9 @@ endif()
 set(_magcal_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
                        -fno-omit-frame-pointer)
 
-function(magcal_add_fuzzer name reader_source)
-  add_executable(${name} ${name}.cpp ${PROJECT_SOURCE_DIR}/${reader_source})
+function(magcal_add_fuzzer name)
+  list(TRANSFORM ARGN PREPEND ${PROJECT_SOURCE_DIR}/ OUTPUT_VARIABLE _sources)
+  add_executable(${name} ${name}.cpp ${_sources})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/include)
   target_link_libraries(${name} PRIVATE Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
   target_compile_features(${name} PRIVATE cxx_std_20)
@@ -21,5 +22,6 @@ function(magcal_add_fuzzer name reader_source)
   target_link_options(${name} PRIVATE ${_magcal_fuzz_flags})
 endfunction()
 
-magcal_add_fuzzer(fuzz_sample_reader src/io/sample_reader.cpp)
+magcal_add_fuzzer(fuzz_sample_reader src/io/sample_reader.cpp src/io/text_fields.cpp
+                  src/io/header_columns.cpp src/io/axis_remap.cpp src/io/bulk_reader_posix.cpp)
 magcal_add_fuzzer(fuzz_calibration_json src/io/calibration_json.cpp)

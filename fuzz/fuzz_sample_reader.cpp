@@ -7,7 +7,9 @@
 //   - the chunk size does not change the result: a 64 KiB buffer and a 7-byte buffer give the same
 //     rows and the same error (lines straddling chunks are split the same way);
 //   - --axes y,-x,-z returns the remapped rows of the default reading, and the same error;
-//   - --skip-bad-rows returns a subsequence of lines of at least the default's rows.
+//   - --skip-bad-rows returns a subsequence of lines of at least the default's rows;
+//   - extra columns (by name and by number, present or not) change no row and no error, and every
+//     row carries one value for each.
 // The input reaches the reader as a file: a memfd opened through /proc/self/fd, so that nothing
 // touches the disk.
 #include <sys/mman.h>
@@ -118,6 +120,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ReaderOptions remap = base;
   remap.axes = magcal::io::AxisRemap::parse("y,-x,-z");
   same(plain, read_all(remap), "--axes y,-x,-z is not the remapped default", true);
+
+  ReaderOptions extra = base;
+  extra.buffer_size = 16;
+  extra.extra_columns.resize(3);
+  extra.extra_columns[0].names = {"time", "t"};
+  extra.extra_columns[1].index = 2;
+  extra.extra_columns[2].index = 9;
+  const Outcome with_extra = read_all(extra);
+  same(plain, with_extra, "extra columns change the result", false);
+  for (const auto& row : with_extra.rows)
+    if (row.extra.size() != 3) die("a row without its extra values", std::to_string(row.line));
 
   ReaderOptions skip = base;
   skip.skip_bad_rows = true;

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -18,7 +19,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <new>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -49,6 +52,7 @@ namespace {
 
 using magcal::io::AxisRemap;
 using magcal::io::InputError;
+using magcal::io::InputErrorKind;
 using magcal::io::read_magnetometer;
 using magcal::io::ReaderInfo;
 using magcal::io::ReaderOptions;
@@ -510,8 +514,11 @@ TEST(SampleReader, HeaderWithoutMagnetometerColumns) {
     const std::string path = write_temp(h + "\n" + numbered_row(n, ',') + "\n");
     const InputError e = expect_input_error(path);
     EXPECT_EQ(e.line(), 1u);
+    EXPECT_EQ(e.kind(), InputErrorKind::kColumnsUnknown);
     EXPECT_HAS(e.what(), "found no magnetometer columns in the header");
-    EXPECT_HAS(e.what(), "pass --columns");
+    EXPECT_HAS(e.what(),
+               "name the magnetometer columns explicitly: three of these names or "
+               "1-based column numbers");
   }
   const InputError e = expect_input_error(write_temp("time,gx,gy,gz\n0,1,2,3\n"));
   EXPECT_HAS(e.what(), "its fields are: time, gx, gy, gz");
@@ -605,8 +612,8 @@ TEST(AxisRemap, ParseErrors) {
       ADD_FAILURE() << "no error";
     } catch (const std::invalid_argument& e) {
       EXPECT_EQ(std::string(e.what()),
-                std::string("--axes: expected three items like x,-y,-z each naming x, y or z "
-                            "once, found '") +
+                std::string("expected three items like x,-y,-z each naming x, y or z once, "
+                            "found '") +
                     bad + "'");
     }
   }
@@ -637,10 +644,11 @@ TEST(SampleReaderErrors, NonNumericField) {
   EXPECT_EQ(e.file(), path);
   EXPECT_EQ(e.line(), 3u);
   EXPECT_EQ(e.column(), 2u);
+  EXPECT_EQ(e.kind(), InputErrorKind::kBadRow);
   EXPECT_EQ(std::string(e.what()),
             path +
                 ":3:2: found 'abc' in column 'my', expected a number; fix or delete the row, or "
-                "pass --skip-bad-rows to skip such rows");
+                "skip such rows");
 }
 
 TEST(SampleReaderErrors, NonNumericHeaderless) {
@@ -661,8 +669,10 @@ TEST(SampleReaderErrors, TooFewFields) {
   const InputError e = expect_input_error(write_temp("mx,my,mz\n1,2,3\n4,5\n"));
   EXPECT_EQ(e.line(), 3u);
   EXPECT_EQ(e.column(), 0u);
-  EXPECT_HAS(e.what(), ":3: found 2 fields, expected at least 3 (column 'mz' is field 3)");
-  EXPECT_HAS(e.what(), "--skip-bad-rows");
+  EXPECT_EQ(e.kind(), InputErrorKind::kBadRow);
+  EXPECT_HAS(e.what(),
+             ":3: found 2 fields, expected at least 3 (column 'mz' is field 3); fix or delete "
+             "the row, or skip such rows");
 
   const InputError ws = expect_input_error(write_temp("1 2 3\n4\n"));
   EXPECT_EQ(ws.line(), 2u);
@@ -695,7 +705,10 @@ TEST(SampleReaderErrors, MissingNamedColumn) {
   o.columns = "mx,my,foo";
   const InputError e = expect_input_error(write_temp("t,mx,my,mz\n0,1,2,3\n"), o);
   EXPECT_EQ(e.line(), 1u);
-  EXPECT_HAS(e.what(), "--columns: no column named 'foo'; the header has: t, mx, my, mz");
+  EXPECT_EQ(e.kind(), InputErrorKind::kBadColumns);
+  EXPECT_HAS(e.what(),
+             ":1: magnetometer columns: no column named 'foo'; the header has: t, mx, my, mz; "
+             "pass one of these names or a 1-based column number");
 }
 
 TEST(SampleReaderErrors, ColumnIndexOutOfRange) {
@@ -703,7 +716,9 @@ TEST(SampleReaderErrors, ColumnIndexOutOfRange) {
   o.columns = "1,2,9";
   InputError e = expect_input_error(write_temp("t,mx,my,mz\n0,1,2,3\n"), o);
   EXPECT_EQ(e.line(), 2u);
-  EXPECT_HAS(e.what(), "--columns: column 9 is out of range, the data rows have 4 columns");
+  EXPECT_EQ(e.kind(), InputErrorKind::kBadColumns);
+  EXPECT_HAS(e.what(),
+             "magnetometer columns: column 9 is out of range, the data rows have 4 columns");
   EXPECT_HAS(e.what(), "(t, mx, my, mz)");
 
   o.columns = "0,1,2";
@@ -713,14 +728,17 @@ TEST(SampleReaderErrors, ColumnIndexOutOfRange) {
   o.columns = "";
   o.accel_columns = "4,5,6";
   e = expect_input_error(write_temp("1,2,3\n"), o);
-  EXPECT_HAS(e.what(), "--accel-columns: column 4 is out of range");
+  EXPECT_EQ(e.kind(), InputErrorKind::kBadAccelColumns);
+  EXPECT_HAS(e.what(), "accelerometer columns: column 4 is out of range");
 }
 
 TEST(SampleReaderErrors, ColumnNamesOnHeaderlessFile) {
   ReaderOptions o;
   o.columns = "mx,my,mz";
   const InputError e = expect_input_error(write_temp("1,2,3,4\n"), o);
-  EXPECT_HAS(e.what(), "--columns: found the column name 'mx', but the file has no header");
+  EXPECT_EQ(e.kind(), InputErrorKind::kBadColumns);
+  EXPECT_HAS(e.what(),
+             "magnetometer columns: found the column name 'mx', but the file has no header");
 }
 
 TEST(SampleReaderErrors, MalformedColumnsOption) {
@@ -737,7 +755,7 @@ TEST(SampleReaderErrors, MalformedColumnsOption) {
     SampleReader r(write_temp("1,2,3\n"), o);
     ADD_FAILURE() << "no error";
   } catch (const std::invalid_argument& e) {
-    EXPECT_HAS(e.what(), "--accel-columns: expected three comma-separated column names");
+    EXPECT_HAS(e.what(), "accelerometer columns: expected three comma-separated column names");
     EXPECT_HAS(e.what(), "found 'ax'");
   }
 }
@@ -746,8 +764,9 @@ TEST(SampleReaderErrors, HeaderlessFiveColumns) {
   const std::string path = write_temp("0 1 2 3 4\n5 6 7 8 9\n");
   const InputError e = expect_input_error(path);
   EXPECT_EQ(e.line(), 1u);
+  EXPECT_EQ(e.kind(), InputErrorKind::kColumnsUnknown);
   EXPECT_HAS(e.what(), "the file has 5 columns and no header");
-  EXPECT_HAS(e.what(), "pass --columns");
+  EXPECT_HAS(e.what(), "; name the magnetometer columns explicitly: three 1-based column numbers");
 
   // A header that was rejected is explained.
   const InputError h = expect_input_error(write_temp("mx,my,mz\n0,1,2,3,4\n"));
@@ -760,6 +779,7 @@ TEST(SampleReaderErrors, NoDataRows) {
   std::string path = write_temp("");
   InputError e = expect_input_error(path);
   EXPECT_EQ(e.line(), 0u);
+  EXPECT_EQ(e.kind(), InputErrorKind::kNoData);
   EXPECT_EQ(std::string(e.what()).rfind(path + ": no data rows: the file is empty", 0), 0u);
 
   e = expect_input_error(write_temp("mx,my,mz\n"));
@@ -778,7 +798,66 @@ TEST(SampleReaderErrors, BinaryFile) {
   const InputError e =
       expect_input_error(write_temp(std::string("ULog\0\x01\x12", 7) + "\n1,2,3\n"));
   EXPECT_EQ(e.line(), 1u);
+  EXPECT_EQ(e.kind(), InputErrorKind::kNotText);
   EXPECT_HAS(e.what(), "this looks like a binary file");
+}
+
+// Every kind the reader throws, from the input that causes it; the messages name no
+// command-line flag (the front end adds its own by kind).
+TEST(SampleReaderErrors, KindsAndNoFlagsInMessages) {
+  struct Case {
+    std::string text;
+    ReaderOptions options;
+    InputErrorKind kind;
+    std::string message;  // a part of what()
+  };
+  ReaderOptions names, numbers, accel;
+  names.columns = "mx,my,foo";
+  numbers.columns = "1,2,7";
+  accel.accel_columns = "ax,ay,nope";
+  const std::vector<Case> cases = {
+      {"", {}, InputErrorKind::kNoData, "no data rows: the file is empty"},
+      {"# nothing\n", {}, InputErrorKind::kNoData, "only blank and comment lines"},
+      {"mx;my;mz\n1,5;2,5;3,5\n", {}, InputErrorKind::kDecimalComma, "decimal comma"},
+      {std::string("\xFF\xFEm\0x\0\n\0", 8), {}, InputErrorKind::kNotText, "UTF-16"},
+      {std::string("1,2,3\0\n", 7), {}, InputErrorKind::kNotText, "binary file"},
+      {"mx,my,mz\r1,2,3\r4,5,6\r", {}, InputErrorKind::kNotText, "CR alone"},
+      {"t,gx,gy,gz\n0,1,2,3\n",
+       {},
+       InputErrorKind::kColumnsUnknown,
+       "found no magnetometer columns"},
+      {"1,2,3,4\n", {}, InputErrorKind::kColumnsUnknown, "4 columns and no header"},
+      {"mx,my,mz,mx\n1,2,3,4\n",
+       {},
+       InputErrorKind::kAmbiguousColumn,
+       "found the column name 'mx' twice in the header (columns 1 and 4), so it is unknown which "
+       "one to use; rename one of them, or name the magnetometer columns by 1-based column "
+       "numbers, e.g. 1,2,3"},
+      {"mx,my,mz\n1,2,3\n", names, InputErrorKind::kBadColumns,
+       "magnetometer columns: no column named 'foo'"},
+      {"mx,my,mz\n1,2,3\n", numbers, InputErrorKind::kBadColumns,
+       "magnetometer columns: column 7 is out of range"},
+      {"mx,my,mz,ax,ay,az\n1,2,3,4,5,6\n", accel, InputErrorKind::kBadAccelColumns,
+       "accelerometer columns: no column named 'nope'"},
+      {"mx,my,mz\n1,2,3\n1,2,x\n",
+       {},
+       InputErrorKind::kBadRow,
+       "found 'x' in column 'mz', expected a number; fix or delete the row, or skip such rows"},
+      {"mx,my,mz\n1,2,3\n1,2\n",
+       {},
+       InputErrorKind::kBadRow,
+       "found 2 fields, expected at least 3"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.message);
+    const InputError e = expect_input_error(write_temp(c.text), c.options);
+    EXPECT_EQ(e.kind(), c.kind) << magcal::io::to_string(e.kind());
+    EXPECT_HAS(e.what(), c.message);
+    EXPECT_EQ(std::string(e.what()).find("--"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(InputError("f", 1, 0, "m").kind(), InputErrorKind::kOther);
+  EXPECT_STREQ(magcal::io::to_string(InputErrorKind::kBadRow), "bad_row");
+  EXPECT_STREQ(magcal::io::to_string(InputErrorKind::kCannotOpen), "cannot_open");
 }
 
 TEST(SampleReaderErrors, CannotOpen) {
@@ -788,6 +867,7 @@ TEST(SampleReaderErrors, CannotOpen) {
     ADD_FAILURE() << "no error";
   } catch (const InputError& e) {
     EXPECT_EQ(e.line(), 0u);
+    EXPECT_EQ(e.kind(), InputErrorKind::kCannotOpen);
     EXPECT_EQ(std::string(e.what()),
               path +
                   ": cannot open the file: No such file or directory; check the path and "
@@ -1062,6 +1142,273 @@ TEST(SampleReader, NumbersMatchFromChars) {
     const double got = r.rows[i / 3].mag[static_cast<int>(i % 3)];
     EXPECT_EQ(std::memcmp(&got, &expected, sizeof got), 0)
         << t << ": " << got << " vs " << expected;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Extra columns
+
+magcal::io::ExtraColumn by_names(std::vector<std::string> names, bool required = false) {
+  magcal::io::ExtraColumn x;
+  x.names = std::move(names);
+  x.required = required;
+  return x;
+}
+
+magcal::io::ExtraColumn at_index(std::size_t index, bool required = false) {
+  magcal::io::ExtraColumn x;
+  x.index = index;
+  x.required = required;
+  return x;
+}
+
+// Equal, NaN equal to NaN.
+#define EXPECT_SAME_DOUBLE(a, b) \
+  EXPECT_TRUE((std::isnan(a) && std::isnan(b)) || (a) == (b)) << (a) << " vs " << (b)
+
+TEST(SampleReaderExtraColumns, ByNameAndIndex) {
+  ReaderOptions o;
+  o.axes = AxisRemap::parse("-x,y,z");
+  o.extra_columns = {by_names({"time_s", "T"}),  // the second name matches "t"
+                     at_index(7),                // "Heading_deg"
+                     by_names({"HEADING_DEG"}),  // the same column by name
+                     by_names({"mx"}),           // a magnetometer column, before the remap
+                     by_names({"gyro_z"}),       // not in the file: absent
+                     at_index(9)};               // past the last column: absent
+  const Result r = read_text(
+      "t,mx,my,mz,note,extra,Heading_deg\n"
+      "0.5,1,2,3,x,7,90.25\n"
+      "1.5,4,5,6,y,8,\"+180\"\n"
+      "2.5,7,8,9,z,9,n/a\n"
+      "3.5,10,11,12,w,-1e-400, \n"
+      "4.5,13,14,15\n",  // ends before the extra columns: NaN
+      o);
+  ASSERT_EQ(r.info.extra_columns.size(), 6u);
+  const auto& x = r.info.extra_columns;
+  EXPECT_EQ(x[0].column, std::optional<std::size_t>(0));
+  EXPECT_EQ(x[0].name, "t");
+  EXPECT_EQ(x[1].column, std::optional<std::size_t>(6));
+  EXPECT_EQ(x[1].name, "Heading_deg");
+  EXPECT_EQ(x[2].column, std::optional<std::size_t>(6));
+  EXPECT_EQ(x[3].column, std::optional<std::size_t>(1));
+  EXPECT_EQ(x[4].column, std::nullopt);
+  EXPECT_EQ(x[4].name, "");
+  EXPECT_EQ(x[5].column, std::nullopt);
+  ASSERT_EQ(r.rows.size(), 5u);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<std::vector<double>> want = {
+      {0.5, 90.25, 90.25, 1, nan, nan}, {1.5, 180, 180, 4, nan, nan},
+      {2.5, nan, nan, 7, nan, nan},   // "n/a" is not a number
+      {3.5, nan, nan, 10, nan, nan},  // a blank field
+      {4.5, nan, nan, 13, nan, nan},  // the row has no such field
+  };
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    SCOPED_TRACE(i);
+    ASSERT_EQ(r.rows[i].extra.size(), 6u);
+    for (std::size_t k = 0; k < 6; ++k) EXPECT_SAME_DOUBLE(r.rows[i].extra[k], want[i][k]);
+    EXPECT_EQ(r.rows[i].mag[0], -want[i][3]);  // the remap applies to the triad only
+  }
+  // Rows and counts are those of a reading without extra columns.
+  EXPECT_EQ(r.info.bad_rows_skipped, 0u);
+  EXPECT_EQ(r.rows[4].line, 6u);
+}
+
+TEST(SampleReaderExtraColumns, HeaderlessByIndex) {
+  ReaderOptions o;
+  o.columns = "2,3,4";
+  o.extra_columns = {at_index(1), at_index(5), by_names({"t"})};
+  const Result r = read_text("10 1 2 3 -7.5e1\n20 4 5 6 abc\n", o);
+  ASSERT_EQ(r.rows.size(), 2u);
+  EXPECT_EQ(r.info.extra_columns[0].column, std::optional<std::size_t>(0));
+  EXPECT_EQ(r.info.extra_columns[0].name, "column 1");
+  EXPECT_EQ(r.info.extra_columns[1].name, "column 5");
+  EXPECT_EQ(r.info.extra_columns[2].column, std::nullopt);  // no header, no names
+  EXPECT_EQ(r.rows[0].extra[0], 10.0);
+  EXPECT_EQ(r.rows[0].extra[1], -75.0);
+  EXPECT_TRUE(std::isnan(r.rows[0].extra[2]));
+  EXPECT_EQ(r.rows[1].extra[0], 20.0);
+  EXPECT_TRUE(std::isnan(r.rows[1].extra[1]));  // "abc": not a bad row, NaN
+  EXPECT_VEC(r.rows[1].mag, 4.0, 5.0, 6.0);
+}
+
+TEST(SampleReaderExtraColumns, RequiredMissingIsAnError) {
+  ReaderOptions o;
+  auto time = by_names({"time_s", "seconds", "elapsed"}, true);
+  time.label = "time";
+  o.extra_columns = {by_names({"t"}), time};
+  std::string path = write_temp("t,mx,my,mz\n0,1,2,3\n");
+  InputError e = expect_input_error(path, o);
+  EXPECT_EQ(e.kind(), InputErrorKind::kMissingExtraColumn);
+  EXPECT_EQ(e.line(), 1u);
+  EXPECT_EQ(std::string(e.what()),
+            path +
+                ":1: found no time column: no column is named 'time_s', 'seconds' or 'elapsed'; "
+                "the header has: t, mx, my, mz; pass one of these names or a 1-based column "
+                "number");
+
+  o.extra_columns = {at_index(5, true)};
+  path = write_temp("# log\nt,mx,my,mz\n0,1,2,3\n");
+  e = expect_input_error(path, o);
+  EXPECT_EQ(e.kind(), InputErrorKind::kMissingExtraColumn);
+  EXPECT_EQ(std::string(e.what()),
+            path +
+                ":3: found no extra column: column 5 is out of range, the data rows have 4 "
+                "columns; pass a 1-based column number from 1 to 4");
+
+  o.extra_columns = {by_names({"gyro_x"}, true)};
+  path = write_temp("1,2,3\n");
+  e = expect_input_error(path, o);
+  EXPECT_EQ(std::string(e.what()),
+            path +
+                ":1: found no extra column: the file has no header, so no column is named "
+                "'gyro_x'; pass its 1-based column number instead");
+
+  // The error is final, like the other errors about the columns.
+  SampleReader reader(path, o);
+  Row row;
+  EXPECT_THROW(reader.next(row), InputError);
+  EXPECT_THROW(reader.next(row), InputError);
+
+  // An optional one is reported absent instead.
+  o.extra_columns = {by_names({"gyro_x"})};
+  const Result r = read_all(path, o);
+  ASSERT_EQ(r.rows.size(), 1u);
+  EXPECT_EQ(r.info.extra_columns[0].column, std::nullopt);
+  EXPECT_TRUE(std::isnan(r.rows[0].extra[0]));
+}
+
+TEST(SampleReaderExtraColumns, NothingToLookForIsAnOptionError) {
+  ReaderOptions o;
+  o.extra_columns = {by_names({"t"}), magcal::io::ExtraColumn{}};
+  try {
+    SampleReader r(write_temp("1,2,3\n"), o);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "extra column 2: expected header names to look for or a 1-based column number");
+  }
+}
+
+TEST(SampleReaderExtraColumns, NoAllocationPerRow) {
+  std::string text = "time,mag_x,mag_y,mag_z,gyro_z\n";
+  for (int i = 0; i < 20000; ++i)
+    text += std::to_string(i) + ",1.25,-2.5e1,+3," + (i % 3 ? "0.5" : "x") + "\n";
+  ReaderOptions o;
+  o.buffer_size = 4096;
+  o.extra_columns = {by_names({"time"}), by_names({"gyro_z"}), by_names({"none"})};
+  SampleReader r(write_temp(text), o);
+  Row row;
+  ASSERT_TRUE(r.next(row));  // detection and the first row's extra values may allocate
+  std::size_t rows = 1;
+  double time_sum = 0;
+  g_allocations = 0;
+  g_count_allocations = true;
+  while (r.next(row)) {
+    ++rows;
+    time_sum += row.extra[0];
+  }
+  g_count_allocations = false;
+  EXPECT_EQ(rows, 20000u);
+  EXPECT_EQ(g_allocations, 0u);
+  EXPECT_EQ(time_sum, 19999.0 * 20000.0 / 2);
+  EXPECT_EQ(row.extra[1], 0.5);  // row 19999
+  EXPECT_TRUE(std::isnan(row.extra[2]));
+}
+
+// read_all's extra output against next(), on the threaded path (files larger than the buffer,
+// several threads) and with bad rows, comments, blank lines, short rows and text in the extra
+// columns, so that chunk boundaries and gaps fall everywhere.
+std::string extra_columns_file(std::size_t rows, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::string text = "# log\nt,mx,my,mz,temp,heading_deg\n";
+  for (std::size_t i = 0; i < rows; ++i) {
+    const int kind = i == 0 ? 49 : static_cast<int>(rng() % 50);  // a plain first row
+    const std::string t = std::to_string(i) + "." + std::to_string(rng() % 100);
+    const std::string m = std::to_string(static_cast<int>(rng() % 2001) - 1000) + ".5," +
+                          std::to_string(rng() % 977) + ",-" + std::to_string(rng() % 500);
+    if (kind == 0) {
+      text += "# comment\n";
+    } else if (kind == 1) {
+      text += "\n";
+    } else if (kind == 2) {
+      text += t + ",1,oops,3,20,45\n";  // a bad row
+    } else if (kind == 3) {
+      text += t + "," + m + "\n";  // no temp, no heading: NaN
+    } else if (kind == 4) {
+      text += "\"" + t + "\"," + m + ",n/a, 12.5 \r\n";
+    } else {
+      text += t + "," + m + "," + std::to_string(rng() % 40) + "," + std::to_string(rng() % 36000) +
+              "e-2\n";
+    }
+  }
+  return text;
+}
+
+TEST(SampleReaderExtraColumns, ReadAllEqualsNextOnTheThreadedPath) {
+  for (const std::size_t n : {std::size_t{3000}, std::size_t{120000}}) {
+    const std::string path = write_temp(extra_columns_file(n, static_cast<unsigned>(n)));
+    for (const bool skip : {false, true}) {
+      for (const std::size_t buffer : {std::size_t{64}, std::size_t{4096}, std::size_t{1} << 20}) {
+        if (n == 3000 && buffer == (std::size_t{1} << 20)) continue;  // smaller than the buffer
+        ReaderOptions o;
+        o.skip_bad_rows = skip;
+        o.buffer_size = buffer;
+        o.extra_columns = {by_names({"heading_deg"}), by_names({"absent"}), at_index(1),
+                           by_names({"TEMP"})};
+        // Reference: next() row by row.
+        std::vector<std::vector<double>> ref(4);
+        std::vector<std::size_t> ref_lines;
+        std::string ref_error;
+        {
+          SampleReader reader(path, o);
+          Row row;
+          try {
+            while (reader.next(row)) {
+              for (std::size_t k = 0; k < 4; ++k) ref[k].push_back(row.extra[k]);
+              ref_lines.push_back(row.line);
+            }
+          } catch (const InputError& e) {
+            ref_error = e.what();
+          }
+        }
+        if (skip) EXPECT_EQ(ref_error, "");
+        if (!skip) EXPECT_NE(ref_error, "");
+        for (const unsigned threads : {1u, 2u, 5u}) {
+          SCOPED_TRACE(testing::Message() << "rows " << n << ", skip " << skip << ", buffer "
+                                          << buffer << ", threads " << threads);
+          SampleReader reader(path, o);
+          std::vector<Eigen::Vector3d> mag;
+          std::vector<std::size_t> lines;
+          std::vector<std::vector<double>> extra;
+          std::string error;
+          try {
+            reader.read_all(&mag, nullptr, &lines, threads, &extra);
+          } catch (const InputError& e) {
+            error = e.what();
+          }
+          EXPECT_EQ(error, ref_error);
+          ASSERT_EQ(lines, ref_lines);
+          ASSERT_EQ(extra.size(), 4u);
+          for (std::size_t k = 0; k < 4; ++k) {
+            ASSERT_EQ(extra[k].size(), ref[k].size()) << k;
+            for (std::size_t i = 0; i < ref[k].size(); ++i)
+              ASSERT_EQ(std::memcmp(&extra[k][i], &ref[k][i], sizeof(double)), 0)
+                  << "column " << k << ", row " << i << ": " << extra[k][i] << " vs " << ref[k][i];
+          }
+        }
+        if (n == 120000 && skip && buffer == 4096) {
+          // The values themselves: NaN for the absent column, text and missing fields.
+          std::size_t nan_heading = 0;
+          for (double v : ref[0]) nan_heading += std::isnan(v);
+          EXPECT_GT(nan_heading, 2000u);
+          EXPECT_LT(nan_heading, 10000u);
+          EXPECT_TRUE(
+              std::all_of(ref[1].begin(), ref[1].end(), [](double v) { return std::isnan(v); }));
+          EXPECT_TRUE(
+              std::none_of(ref[2].begin(), ref[2].end(), [](double v) { return std::isnan(v); }));
+        }
+      }
+    }
   }
 }
 

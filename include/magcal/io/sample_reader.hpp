@@ -15,31 +15,31 @@
 #include <array>
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "magcal/io/axis_remap.hpp"
 #include "magcal/io/input_error.hpp"
 
 namespace magcal::io {
 
-/// Axis remapping, as given by `--axes x,-y,-z`: the i-th item names the input axis (with its
-/// sign) that becomes output axis i.
-struct AxisRemap {
-  std::array<int, 3> source{0, 1, 2};
-  std::array<int, 3> sign{1, 1, 1};
-
-  /// Parses "x,-y,-z" (items may carry '+' or '-', case-insensitive, spaces allowed). Throws
-  /// std::invalid_argument ("--axes: expected three items like x,-y,-z each naming x, y or z
-  /// once, found '...'").
-  static AxisRemap parse(std::string_view spec);
-  /// out[i] = sign[i] * in[source[i]].
-  Eigen::Vector3d apply(const Eigen::Vector3d& in) const {
-    return {sign[0] * in[source[0]], sign[1] * in[source[1]], sign[2] * in[source[2]]};
-  }
-  bool is_identity() const;
-  /// "x,-y,-z" (the form parse() reads back).
-  std::string to_string() const;
+/// An extra numeric column to read with every row, besides the sensor triads: a time stamp, a
+/// gyroscope axis, a reference heading. Its fields are read leniently: a field that is not a
+/// finite number (text, empty, missing because the row is short, "nan", "inf", out of range)
+/// reads as NaN, never as a bad row.
+struct ExtraColumn {
+  /// Header names to look for, tried in order, each compared case-insensitively with every header
+  /// field (the first field with the first name found wins). Unused when `index` is not 0.
+  std::vector<std::string> names;
+  /// 1-based column number; 0 = find it by `names` (a file without a header has no names).
+  std::size_t index = 0;
+  /// Whether a file without it is an error (InputError, kind kMissingExtraColumn) rather than
+  /// read with the column reported absent (ReaderInfo::extra_columns) and NaN values.
+  bool required = false;
+  /// What the column holds, for messages ("time", "truth heading"); "" = "extra".
+  std::string label;
 };
 
 struct ReaderOptions {
@@ -53,8 +53,16 @@ struct ReaderOptions {
   /// When true, unreadable data rows are counted (ReaderInfo::bad_rows_skipped) and skipped
   /// instead of throwing InputError.
   bool skip_bad_rows = false;
+  /// Extra numeric columns to read with each row (Row::extra, in this order).
+  std::vector<ExtraColumn> extra_columns;
   /// Read chunk size in bytes (the buffer grows for longer lines). Tests use tiny values.
   std::size_t buffer_size = std::size_t{1} << 20;
+};
+
+/// Where a requested extra column was found.
+struct ExtraColumnInfo {
+  std::optional<std::size_t> column;  ///< 0-based; nullopt when the file has no such column
+  std::string name;  ///< the header name, "column N" without a header, "" when absent
 };
 
 struct ReaderInfo {
@@ -75,6 +83,8 @@ struct ReaderInfo {
   bool has_accel = false;
   std::array<std::size_t, 3> accel_columns{};     ///< 0-based, valid when has_accel.
   std::array<std::string, 3> accel_column_names;  ///< Valid when has_accel.
+  /// One per ReaderOptions::extra_columns, in order.
+  std::vector<ExtraColumnInfo> extra_columns;
 };
 
 /// One data row. `accel` is valid only when ReaderInfo::has_accel (zero otherwise); `line` is
@@ -83,12 +93,16 @@ struct Row {
   Eigen::Vector3d mag = Eigen::Vector3d::Zero();
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();
   std::size_t line = 0;
+  /// One value per ReaderOptions::extra_columns: the field's number, NaN when the column is absent
+  /// or its field is not a finite number. Its storage is reused from row to row.
+  std::vector<double> extra;
 };
 
 class SampleReader {
  public:
   /// `path` "-" reads standard input (named "<stdin>" in messages). Throws InputError if the file
-  /// cannot be opened, std::invalid_argument if options.columns / accel_columns are malformed.
+  /// cannot be opened, std::invalid_argument if options.columns / accel_columns are malformed
+  /// (see parse_column_list).
   SampleReader(const std::string& path, ReaderOptions options);
   ~SampleReader();
   SampleReader(SampleReader&&) noexcept;
@@ -108,8 +122,11 @@ class SampleReader {
   /// on `threads` threads (0 = one per hardware thread); a line that is not a plain data row, a
   /// comment or a blank line, and everything after it, goes through next() as usual, so bad rows
   /// are reported (or skipped) exactly as there. Standard input is read row by row.
+  /// `extra` (when not null) is resized to one vector per ReaderOptions::extra_columns, and each
+  /// gets every row's Row::extra value for its column appended.
   void read_all(std::vector<Eigen::Vector3d>* mag, std::vector<Eigen::Vector3d>* accel = nullptr,
-                std::vector<std::size_t>* lines = nullptr, unsigned threads = 0);
+                std::vector<std::size_t>* lines = nullptr, unsigned threads = 0,
+                std::vector<std::vector<double>>* extra = nullptr);
   /// Format, header and column choice; complete after the first call to next().
   const ReaderInfo& info() const;
   /// Display name used in messages: the path, or "<stdin>".
@@ -119,6 +136,13 @@ class SampleReader {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Splits a column list as ReaderOptions::columns and accel_columns take it, "mag_x,mag_y,mag_z" or
+/// "3,4,5", into its three trimmed items. Throws std::invalid_argument ("expected three
+/// comma-separated column names or 1-based column numbers, like mag_x,mag_y,mag_z or 3,4,5, found
+/// '...'"); the message names no option, so that a caller can check a list before reading and put
+/// the name of its own option in front.
+std::array<std::string, 3> parse_column_list(std::string_view spec);
 
 /// Reads every row's magnetometer sample (with options.axes applied).
 std::vector<Eigen::Vector3d> read_magnetometer(const std::string& path,
