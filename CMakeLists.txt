@@ -95,6 +95,7 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/simulate_command.cpp
                  src/cli/report_command.cpp
                  src/cli/load_samples.cpp
+                 src/cli/input_hints.cpp
                  src/cli/methods.cpp
                  src/cli/quality.cpp
                  src/cli/geomag_options.cpp

@@ -39,7 +39,8 @@ int run_apply(const ApplyArgs& a) {
     ro = a.in.reader_options();
     // The calibration lives in the frame it was fitted in: repeat fit's --axes unless given.
     if (a.in.axes.empty() && rec.extra.contains("input") && rec.extra["input"].contains("axes"))
-      ro.axes = io::AxisRemap::parse(rec.extra["input"]["axes"].get<std::string>());
+      ro.axes = parse_axes(fmt::format("{}: \"input\".\"axes\"", a.calibration),
+                           rec.extra["input"]["axes"].get<std::string>());
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());
     return kExitUsage;
@@ -71,7 +72,7 @@ int run_apply(const ApplyArgs& a) {
     }
     if (file) file->commit();
   } catch (const io::InputError& e) {
-    fmt::print(stderr, "magcal apply: error: {}\n", e.what());
+    fmt::print(stderr, "magcal apply: error: {}\n", input_error_message(e));
     return kExitInput;
   } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns
     fmt::print(stderr, "magcal apply: error: {}\n", e.what());

@@ -300,6 +300,7 @@ int run_fit(FitArgs a) {
   io::ReaderOptions ro;
   try {
     ro = a.in.reader_options();
+    check_column_list("--accel-columns", a.accel_columns);
   } catch (const std::invalid_argument& e) {
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());
     return kExitUsage;
@@ -406,7 +407,7 @@ int run_fit(FitArgs a) {
       if (stream.active()) streamed = stream.result();
     }
   } catch (const io::InputError& e) {
-    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    fmt::print(stderr, "magcal fit: error: {}\n", input_error_message(e));
     return kExitInput;
   } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns or --rows
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());

@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "geomag_options.hpp"
+#include "input_hints.hpp"
 #include "magcal/core/heading.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -36,8 +37,9 @@ struct HeadingArgs {
 
 // The remap from the sensor's (calibrated) axes to the NED body frame: an explicit --*-axes, or
 // the --frame preset (enu: x right, y forward, z up -> NED x = y, y = x, z = -z).
-io::AxisRemap body_remap(const std::string& explicit_axes, const std::string& frame) {
-  if (!explicit_axes.empty()) return io::AxisRemap::parse(explicit_axes);
+io::AxisRemap body_remap(std::string_view flag, const std::string& explicit_axes,
+                         const std::string& frame) {
+  if (!explicit_axes.empty()) return parse_axes(flag, explicit_axes);
   return frame == "enu" ? io::AxisRemap::parse("y,x,-z") : io::AxisRemap{};
 }
 
@@ -72,14 +74,17 @@ int run_heading(HeadingArgs a) {
   try {
     if (a.file == "-" && ::isatty(STDIN_FILENO))
       throw std::invalid_argument("no input: give a FILE, or pipe samples into standard input");
+    check_column_list("--columns", a.columns);
+    check_column_list("--accel-columns", a.accel_columns);
     ro.columns = a.columns;
     ro.accel_columns = a.accel_columns;
     ro.skip_bad_rows = a.skip_bad_rows;
     // The calibration applies in the frame it was fitted in: repeat fit's --axes, if any.
     if (rec.extra.contains("input") && rec.extra["input"].contains("axes"))
-      ro.axes = io::AxisRemap::parse(rec.extra["input"]["axes"].get<std::string>());
-    mag_to_body = body_remap(a.mag_axes, a.frame);
-    accel_to_body = body_remap(a.accel_axes, a.frame);
+      ro.axes = parse_axes(fmt::format("{}: \"input\".\"axes\"", a.calibration),
+                           rec.extra["input"]["axes"].get<std::string>());
+    mag_to_body = body_remap("--mag-axes", a.mag_axes, a.frame);
+    accel_to_body = body_remap("--accel-axes", a.accel_axes, a.frame);
   } catch (const std::exception& e) {
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());
     return kExitUsage;
@@ -151,7 +156,7 @@ int run_heading(HeadingArgs a) {
     if (std::fflush(out) != 0) throw std::system_error(errno, std::generic_category(), "write");
     if (file) file->commit();
   } catch (const io::InputError& e) {
-    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    fmt::print(stderr, "magcal heading: error: {}\n", input_error_message(e));
     return kExitInput;
   } catch (const std::system_error& e) {
     if (e.code().value() == EPIPE) return kExitOk;

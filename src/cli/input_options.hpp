@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "input_hints.hpp"
 #include "magcal/io/sample_reader.hpp"
 
 namespace magcal::cli {
@@ -18,17 +19,19 @@ struct InputArgs {
   std::string axes;
   bool skip_bad_rows = false;
 
-  /// The reader's options. Throws std::invalid_argument (a usage error) for a malformed --axes,
-  /// or when the input is standard input and that is a terminal (nobody is piping samples in).
+  /// The reader's options. Throws std::invalid_argument (a usage error, its message naming the
+  /// flag) for a malformed --columns or --axes, or when the input is standard input and that is a
+  /// terminal (nobody is piping samples in).
   io::ReaderOptions reader_options() const {
     if (file == "-" && ::isatty(STDIN_FILENO))
       throw std::invalid_argument(
           "no input: give a FILE, or pipe samples into standard input (e.g. 'cat log.csv | "
           "magcal fit -')");
     io::ReaderOptions ro;
+    check_column_list("--columns", columns);
     ro.columns = columns;
     ro.skip_bad_rows = skip_bad_rows;
-    if (!axes.empty()) ro.axes = io::AxisRemap::parse(axes);
+    if (!axes.empty()) ro.axes = parse_axes("--axes", axes);
     return ro;
   }
 

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "input_hints.hpp"
 #include "input_options.hpp"
 #include "load_samples.hpp"
 #include "magcal/core/coverage.hpp"
@@ -165,7 +166,7 @@ int run_report(ReportArgs a) {
   try {
     s = load_samples(a.in.file, ro);
   } catch (const io::InputError& e) {
-    return fail(e.what(), kExitInput);
+    return fail(input_error_message(e), kExitInput);
   } catch (const std::invalid_argument& e) {
     return fail(e.what(), kExitUsage);
   }

@@ -201,6 +201,64 @@ TEST_F(Cli, MalformedColumnsIsAUsageError) {
   EXPECT_NE(missing.err.find("no column named 'a'"), std::string::npos) << missing.err;
 }
 
+// The reader's messages name no flag; each command puts the flag that was malformed in front of
+// the message, or adds the flag that fixes an input error after it.
+TEST_F(Cli, MessagesNameTheFlag) {
+  const std::string calls[][2] = {
+      {"fit --columns a,b",
+       "magcal fit: error: --columns: expected three comma-separated column "
+       "names or 1-based column numbers, like mag_x,mag_y,mag_z or 3,4,5, "
+       "found 'a,b'\n"},
+      {"fit --accel-columns ax",
+       "magcal fit: error: --accel-columns: expected three "
+       "comma-separated column names or 1-based column numbers, like "
+       "mag_x,mag_y,mag_z or 3,4,5, found 'ax'\n"},
+      {"fit --axes x,x,z",
+       "magcal fit: error: --axes: expected three items like x,-y,-z each "
+       "naming x, y or z once, found 'x,x,z'\n"},
+      {"report -o " + path("r.html") + " --axes x,y",
+       "magcal report: error: --axes: expected "
+       "three items like x,-y,-z each naming x, y "
+       "or z once, found 'x,y'\n"},
+  };
+  for (const auto& [args, err] : calls) {
+    const Result r = run(args + " '" + kQmc + "'");
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_EQ(r.err, err) << args;
+  }
+  const fs::path cal = dir_ / "cal.json";
+  ASSERT_EQ(run("fit -q -o '" + cal.string() + "' '" + kQmc + "'").code, 0);
+  const Result h = run("heading -c '" + cal.string() + "' --mag-axes y,x '" + kQmc + "'");
+  EXPECT_EQ(h.code, 2);
+  EXPECT_EQ(h.err,
+            "magcal heading: error: --mag-axes: expected three items like x,-y,-z each naming "
+            "x, y or z once, found 'y,x'\n");
+  const Result ha = run("heading -c '" + cal.string() + "' --accel-columns 1,2 '" + kQmc + "'");
+  EXPECT_EQ(ha.code, 2);
+  EXPECT_NE(ha.err.find("magcal heading: error: --accel-columns: expected three"),
+            std::string::npos)
+      << ha.err;
+
+  // Input errors: the flag hint after the reader's message.
+  const fs::path data = write("bad.csv", "mx,my,mz\n1,2,3\n4,x,6\n");
+  const Result bad = run("apply -c '" + cal.string() + "' '" + data.string() + "'");
+  EXPECT_EQ(bad.code, 3);
+  EXPECT_EQ(bad.err, "magcal apply: error: " + data.string() +
+                         ":3:2: found 'x' in column 'my', expected a number; fix or delete the "
+                         "row, or skip such rows (pass --skip-bad-rows)\n");
+  const fs::path accel = write("accel.csv", "mx,my,mz,ax,ay,az\n1,2,3,4,5,6\n");
+  const Result ac =
+      run("heading -c '" + cal.string() + "' --accel-columns ax,ay,nope '" + accel.string() + "'");
+  EXPECT_EQ(ac.code, 3);
+  EXPECT_EQ(ac.err, "magcal heading: error: " + accel.string() +
+                        ":1: accelerometer columns: no column named 'nope'; the header has: mx, "
+                        "my, mz, ax, ay, az; pass one of these names or a 1-based column number "
+                        "(in --accel-columns)\n");
+  const Result nodata = run("fit '" + write("empty.csv", "").string() + "'");
+  EXPECT_EQ(nodata.code, 3);
+  EXPECT_EQ(nodata.err.find("(pass --"), std::string::npos) << nodata.err;  // no flag helps
+}
+
 }  // namespace
 
 namespace {

@@ -1,0 +1,59 @@
+#include "input_hints.hpp"
+
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+#include "magcal/io/sample_reader.hpp"
+
+namespace magcal::cli {
+
+std::string_view flag_hint(io::InputErrorKind kind) {
+  using K = io::InputErrorKind;
+  switch (kind) {
+    case K::kBadRow:
+      return " (pass --skip-bad-rows)";
+    case K::kColumnsUnknown:
+      return " (pass --columns, e.g. --columns 1,2,3)";
+    case K::kAmbiguousColumn:
+      return " (pass them with --columns)";
+    case K::kBadColumns:
+      return " (in --columns)";
+    case K::kBadAccelColumns:
+      return " (in --accel-columns)";
+    case K::kOther:
+    case K::kCannotOpen:
+    case K::kReadFailed:
+    case K::kNotText:
+    case K::kDecimalComma:
+    case K::kNoData:
+    case K::kMissingExtraColumn:
+      break;
+  }
+  return {};
+}
+
+std::string input_error_message(const io::InputError& e) {
+  std::string s = e.what();
+  s += flag_hint(e.kind());
+  return s;
+}
+
+io::AxisRemap parse_axes(std::string_view source, std::string_view spec) {
+  try {
+    return io::AxisRemap::parse(spec);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: {}", source, e.what()));
+  }
+}
+
+void check_column_list(std::string_view flag, std::string_view spec) {
+  if (spec.empty()) return;
+  try {
+    (void)io::parse_column_list(spec);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: {}", flag, e.what()));
+  }
+}
+
+}  // namespace magcal::cli
