@@ -12,6 +12,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "commands.hpp"
 #include "input_hints.hpp"
@@ -162,9 +164,19 @@ int run_report(ReportArgs a) {
     }
   }
 
+  // Extra columns read with the rows: 0 the time, 1 the truth heading.
+  const auto names = [](const std::string& given, std::vector<std::string> defaults) {
+    return given.empty() ? defaults : std::vector<std::string>{given};
+  };
+  std::vector<io::ExtraColumn> extra(2);
+  extra[0].names =
+      names(a.time_column, {"seconds_elapsed", "time_s", "t", "time", "timestamp", "elapsed"});
+  extra[0].label = "time";
+  extra[1].names = names(a.truth_column, {"heading_deg"});
+  extra[1].label = "truth heading";
   LoadedSamples s;
   try {
-    s = load_samples(a.in.file, ro);
+    s = load_samples(a.in.file, ro, std::move(extra));
   } catch (const io::InputError& e) {
     return fail(input_error_message(e), kExitInput);
   } catch (const std::invalid_argument& e) {
@@ -232,41 +244,34 @@ int run_report(ReportArgs a) {
 
   // Time: a named column, shown from its first value.
   std::vector<double> time;
-  const auto time_col =
-      a.time_column.empty()
-          ? find_column(s.info, {"seconds_elapsed", "time_s", "t", "time", "timestamp", "elapsed"})
-          : find_column(s.info, {a.time_column});
-  if (!a.time_column.empty() && !time_col)
+  const io::ExtraColumnInfo& time_col = s.info.extra_columns[0];
+  if (!a.time_column.empty() && !time_col.column)
     return fail(fmt::format("{}: --time-column: no column named '{}' in the header", display,
                             a.time_column),
                 kExitUsage);
-  if (time_col) {
-    if (auto t = read_column(a.in.file, s.info, s.lines, *time_col)) {
-      const auto first =
-          std::find_if(t->begin(), t->end(), [](double v) { return std::isfinite(v); });
-      if (first != t->end()) {
-        const double t0 = *first;
-        for (double& v : *t) v -= t0;
-        time = std::move(*t);
-        in.time = time;
-        in.time_label = fmt::format("{} - first value (column '{}')", s.info.header[*time_col],
-                                    s.info.header[*time_col]);
-      }
+  if (time_col.column) {
+    std::vector<double>& t = s.extra[0];
+    const auto first = std::find_if(t.begin(), t.end(), [](double v) { return std::isfinite(v); });
+    if (first != t.end()) {
+      const double t0 = *first;
+      for (double& v : t) v -= t0;
+      time = std::move(t);
+      in.time = time;
+      in.time_label = fmt::format("{} - first value (column '{}')", time_col.name, time_col.name);
     }
   }
 
   // Heading, with a second calibration's or the truth column's as the reference.
   std::optional<std::vector<double>> truth;
   std::string truth_name;
-  const auto truth_col = a.truth_column.empty() ? find_column(s.info, {"heading_deg"})
-                                                : find_column(s.info, {a.truth_column});
-  if (!a.truth_column.empty() && !truth_col)
+  const io::ExtraColumnInfo& truth_col = s.info.extra_columns[1];
+  if (!a.truth_column.empty() && !truth_col.column)
     return fail(fmt::format("{}: --truth-column: no column named '{}' in the header", display,
                             a.truth_column),
                 kExitUsage);
-  if (truth_col && !second) {
-    truth = read_column(a.in.file, s.info, s.lines, *truth_col);
-    truth_name = fmt::format("truth ({})", s.info.header[*truth_col]);
+  if (truth_col.column && !second) {
+    truth = std::move(s.extra[1]);
+    truth_name = fmt::format("truth ({})", truth_col.name);
   }
   if (!s.accel.empty() || second || truth) {
     io::HeadingSeries hs;

@@ -103,6 +103,50 @@ TEST_F(ReportCli, SimulatedRecordingHeadingMatchesTheTruth) {
   EXPECT_LT(std::stod(m[1]), 0.3);
 }
 
+// The time and truth heading columns come with the rows from the reader, so standard input has
+// them too; the same page as from the file.
+TEST_F(ReportCli, StandardInputHasTimeAndTruthColumns) {
+  ASSERT_EQ(run("simulate --samples 3000 --motion figure8 --noise-percent 0.5 --seed 11 -o '" +
+                path("sim.csv") + "'")
+                .code,
+            0);
+  // A time column in front: t = 0.02 s per row from 100 s.
+  std::istringstream sim(slurp(path("sim.csv")));
+  std::ostringstream timed;
+  std::string line;
+  for (int i = -1; std::getline(sim, line); ++i)
+    timed << (i < 0 ? std::string("t") : std::to_string(100 + 0.02 * i)) << ',' << line << '\n';
+  std::ofstream(path("timed.csv")) << timed.str();
+  const Result file = run("report --quiet '" + path("timed.csv") + "' -o '" + path("f.html") + "'");
+  ASSERT_EQ(file.code, 0) << file.err;
+  const Result in = run("report --quiet - -o '" + path("s.html") + "'", path("timed.csv"));
+  ASSERT_EQ(in.code, 0) << in.err;
+  const std::string from_file = slurp(path("f.html")), from_stdin = slurp(path("s.html"));
+  for (const std::string* html : {&from_file, &from_stdin}) {
+    EXPECT_NE(html->find("t - first value (column &#39;t&#39;)"), std::string::npos);
+    EXPECT_EQ(count(*html, "data-plot=\"heading-difference\""), 1u);
+  }
+  std::smatch a, b;
+  const std::regex rms("over 3000 samples: rms ([0-9.]+) deg");
+  ASSERT_TRUE(std::regex_search(from_file, a, rms));
+  ASSERT_TRUE(std::regex_search(from_stdin, b, rms));
+  EXPECT_EQ(a[1].str(), b[1].str());
+  EXPECT_LT(std::stod(b[1]), 1.0);
+  // A --time-column / --truth-column the header lacks is a usage error, on standard input too.
+  const Result no_time =
+      run("report --quiet - -o '" + path("x.html") + "' --time-column nope", path("timed.csv"));
+  EXPECT_EQ(no_time.code, 2);
+  EXPECT_EQ(no_time.err,
+            "magcal report: error: <stdin>: --time-column: no column named 'nope' in the "
+            "header\n");
+  const Result no_truth =
+      run("report --quiet - -o '" + path("x.html") + "' --truth-column nope", path("timed.csv"));
+  EXPECT_EQ(no_truth.code, 2);
+  EXPECT_EQ(no_truth.err,
+            "magcal report: error: <stdin>: --truth-column: no column named 'nope' in the "
+            "header\n");
+}
+
 TEST_F(ReportCli, ExitCodesAndAtomicOutput) {
   EXPECT_EQ(run("report '" + kQmc + "'").code, 2);  // --output is required
   EXPECT_EQ(run("report '" + path("missing.csv") + "' -o '" + path("r.html") + "'").code, 3);
