@@ -4,6 +4,7 @@
 #pragma once
 
 #include "magcal/io/atomic_file.hpp"
+#include "magcal/io/axis_remap.hpp"
 #include "magcal/io/bounded_samples.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/html_report.hpp"

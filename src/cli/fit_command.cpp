@@ -14,6 +14,7 @@
 #include "coverage_report.hpp"
 #include "fit_flags.hpp"
 #include "geomag_options.hpp"
+#include "input_hints.hpp"
 #include "input_options.hpp"
 #include "magcal/core/alignment.hpp"
 #include "magcal/core/coverage.hpp"
@@ -296,6 +297,7 @@ int prepare(FitArgs& a, Prepared* p) {
   };
   try {
     p->reader = a.in.reader_options();
+    check_column_list("--accel-columns", a.accel_columns);
     if (!a.location.empty() || !a.date.empty()) {
       static const std::map<std::string, double> per_nt = {
           {"nT", 1.0}, {"uT", 1e-3}, {"mT", 1e-6}, {"T", 1e-9}, {"gauss", 1e-5}, {"mG", 1e-2}};
@@ -519,7 +521,7 @@ int run_fit(FitArgs a) {
   try {
     read_input(a, p, &in);
   } catch (const io::InputError& e) {
-    fmt::print(stderr, "magcal fit: error: {}\n", e.what());
+    fmt::print(stderr, "magcal fit: error: {}\n", input_error_message(e));
     return kExitInput;
   } catch (const std::invalid_argument& e) {  // e.g. a malformed --columns or --rows
     fmt::print(stderr, "magcal fit: error: {}\n", e.what());

@@ -8,9 +8,9 @@
 #include <span>
 #include <string>
 
+#include "magcal/io/axis_remap.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/html_report.hpp"
-#include "magcal/io/sample_reader.hpp"  // io::AxisRemap
 #include "magcal/pipeline/outcome.hpp"
 
 namespace magcal::pipeline {
