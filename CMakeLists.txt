@@ -73,7 +73,8 @@ if(MAGCAL_BUILD_DESKTOP)
               src/io/simulate.cpp
               src/io/bounded_samples.cpp
               src/io/svg_plot.cpp
-              src/io/html_report.cpp)
+              src/io/html_report.cpp
+              src/io/html_report_sections.cpp)
   add_library(magcal::io ALIAS magcal_io)
   set_target_properties(magcal_io PROPERTIES EXPORT_NAME io OUTPUT_NAME magcal_io)
   target_include_directories(magcal_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
