@@ -41,114 +41,169 @@ io::AxisRemap body_remap(const std::string& explicit_axes, const std::string& fr
   return frame == "enu" ? io::AxisRemap::parse("y,x,-z") : io::AxisRemap{};
 }
 
-int run_heading(HeadingArgs a) {
-  if (!a.location.empty() || !a.date.empty()) {
-    try {
-      if (a.location.empty() || a.date.empty())
-        throw std::invalid_argument(
-            "--location and --date go together (the declination "
-            "depends on both)");
-      if (a.declination_deg)
-        throw std::invalid_argument("give either --declination or --location with --date");
-      const core::FieldResult f =
-          local_field("heading", parse_location(a.location), a.date, a.model);
-      a.declination_deg = f.value.declination_deg;
-      fmt::print(stderr, "magcal heading: declination {:.2f} deg from {} at {} on {}\n",
-                 *a.declination_deg, a.model, a.location, a.date);
-    } catch (const std::invalid_argument& e) {
-      fmt::print(stderr, "magcal heading: error: {}\n", e.what());
-      return kExitUsage;
-    }
-  }
+// What the heading loop needs, worked out from the arguments and the calibration file.
+struct HeadingSetup {
   io::CalibrationRecord rec;
+  io::ReaderOptions ro;
+  io::AxisRemap mag_to_body, accel_to_body;
+  std::optional<Eigen::Matrix3d> alignment;  ///< magnetometer to accelerometer frame
+  core::TiltMethod method = core::TiltMethod::kStandard;
+};
+
+// Rows written, and how many of them have an unreliable heading.
+struct HeadingCounts {
+  std::size_t rows = 0, unreliable = 0;
+};
+
+// --location with --date: the declination from the geomagnetic model into a->declination_deg.
+// -1 to go on, else the exit code.
+int resolve_declination(HeadingArgs* a) {
+  if (a->location.empty() && a->date.empty()) return -1;
   try {
-    rec = io::load_calibration(a.calibration);
+    if (a->location.empty() || a->date.empty())
+      throw std::invalid_argument(
+          "--location and --date go together (the declination "
+          "depends on both)");
+    if (a->declination_deg)
+      throw std::invalid_argument("give either --declination or --location with --date");
+    const core::FieldResult f =
+        local_field("heading", parse_location(a->location), a->date, a->model);
+    a->declination_deg = f.value.declination_deg;
+    fmt::print(stderr, "magcal heading: declination {:.2f} deg from {} at {} on {}\n",
+               *a->declination_deg, a->model, a->location, a->date);
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "magcal heading: error: {}\n", e.what());
+    return kExitUsage;
+  }
+  return -1;
+}
+
+// The calibration record of -c into s->rec. -1 to go on, else the exit code.
+int load_record(const HeadingArgs& a, HeadingSetup* s) {
+  try {
+    s->rec = io::load_calibration(a.calibration);
   } catch (const std::runtime_error& e) {
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());
     return kExitInput;
   }
-  io::ReaderOptions ro;
-  io::AxisRemap mag_to_body, accel_to_body;
+  return -1;
+}
+
+// The reader options (in the calibration's frame) and the remaps to the body frame into s.
+// -1 to go on, else the exit code.
+int setup_reader(const HeadingArgs& a, HeadingSetup* s) {
   try {
     if (a.file == "-" && ::isatty(STDIN_FILENO))
       throw std::invalid_argument("no input: give a FILE, or pipe samples into standard input");
-    ro.columns = a.columns;
-    ro.accel_columns = a.accel_columns;
-    ro.skip_bad_rows = a.skip_bad_rows;
+    s->ro.columns = a.columns;
+    s->ro.accel_columns = a.accel_columns;
+    s->ro.skip_bad_rows = a.skip_bad_rows;
     // The calibration applies in the frame it was fitted in: repeat fit's --axes, if any.
-    if (rec.extra.contains("input") && rec.extra["input"].contains("axes"))
-      ro.axes = io::AxisRemap::parse(rec.extra["input"]["axes"].get<std::string>());
-    mag_to_body = body_remap(a.mag_axes, a.frame);
-    accel_to_body = body_remap(a.accel_axes, a.frame);
+    auto& extra = s->rec.extra;
+    if (extra.contains("input") && extra["input"].contains("axes"))
+      s->ro.axes = io::AxisRemap::parse(extra["input"]["axes"].get<std::string>());
+    s->mag_to_body = body_remap(a.mag_axes, a.frame);
+    s->accel_to_body = body_remap(a.accel_axes, a.frame);
   } catch (const std::exception& e) {
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());
     return kExitUsage;
   }
-  // With an alignment the calibrated field is first rotated into the accelerometer frame and
-  // then shares the accelerometer's remap to the body frame.
-  std::optional<Eigen::Matrix3d> alignment;
-  if (rec.extra.contains("alignment")) {
-    try {
-      Eigen::Matrix3d r;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) r(i, j) = rec.extra["alignment"].at(i).at(j).get<double>();
-      if (!r.allFinite() || (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
-          r.determinant() < 0)
-        throw std::invalid_argument("not a rotation");
-      alignment = r;
-      mag_to_body = accel_to_body;
-    } catch (const std::exception& e) {
-      fmt::print(stderr,
-                 "magcal heading: error: {}: \"alignment\" must be a 3x3 rotation matrix ({}); "
-                 "fit it again with 'magcal fit --align'\n",
-                 a.calibration, e.what());
-      return kExitInput;
-    }
-  }
-  const core::TiltMethod method =
-      a.tilt == "seed" ? core::TiltMethod::kSeed : core::TiltMethod::kStandard;
+  return -1;
+}
 
+// The calibration's "alignment" rotation into s, when it has one. With an alignment the
+// calibrated field is first rotated into the accelerometer frame and then shares the
+// accelerometer's remap to the body frame. -1 to go on, else the exit code.
+int load_alignment(const HeadingArgs& a, HeadingSetup* s) {
+  if (!s->rec.extra.contains("alignment")) return -1;
+  try {
+    Eigen::Matrix3d r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = s->rec.extra["alignment"].at(i).at(j).get<double>();
+    if (!r.allFinite() || (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+        r.determinant() < 0)
+      throw std::invalid_argument("not a rotation");
+    s->alignment = r;
+    s->mag_to_body = s->accel_to_body;
+  } catch (const std::exception& e) {
+    fmt::print(stderr,
+               "magcal heading: error: {}: \"alignment\" must be a 3x3 rotation matrix ({}); "
+               "fit it again with 'magcal fit --align'\n",
+               a.calibration, e.what());
+    return kExitInput;
+  }
+  return -1;
+}
+
+// The CSV header, after a notice on standard error when the input has no accelerometer.
+void print_heading_header(std::FILE* out, const io::SampleReader& reader, bool accel,
+                          bool declination) {
+  if (!accel)
+    fmt::print(stderr,
+               "magcal heading: no accelerometer columns in {}: level heading only (seed "
+               "eq. 1), tilt is not compensated; pitch_deg and roll_deg are left empty\n",
+               reader.name());
+  fmt::print(out, "heading_deg,pitch_deg,roll_deg,dip_deg{},reliable\n",
+             declination ? ",true_heading_deg" : "");
+}
+
+// The heading of one row: calibrated, remapped to the body frame, tilt-compensated with the
+// accelerometer when there is one.
+core::Heading row_heading(const HeadingSetup& s, const io::Row& row, bool accel) {
+  const Eigen::Vector3d m_cal = s.rec.calibration.apply(row.mag);
+  const Eigen::Vector3d m_body =
+      s.mag_to_body.apply(s.alignment ? (*s.alignment * m_cal).eval() : m_cal);
+  return accel ? core::tilt_compensated_heading<double>(m_body, s.accel_to_body.apply(row.accel),
+                                                        s.method)
+               : core::level_heading<double>(m_body);
+}
+
+// One CSV row: heading, pitch, roll (empty without accelerometer), dip, the true heading with a
+// declination, reliable.
+void print_heading_row(std::FILE* out, const core::Heading& h, bool accel,
+                       std::optional<double> declination_deg) {
+  if (accel)
+    fmt::print(out, "{:.3f},{:.3f},{:.3f},{:.3f}", h.heading_deg, h.attitude.pitch_deg,
+               h.attitude.roll_deg, h.dip_deg);
+  else
+    fmt::print(out, "{:.3f},,,{:.3f}", h.heading_deg, h.dip_deg);
+  if (declination_deg) fmt::print(out, ",{:.3f}", core::wrap_360(h.heading_deg + *declination_deg));
+  fmt::print(out, ",{}\n", h.reliable ? 1 : 0);
+}
+
+// Reads every row of the input and writes the header and its heading to out, counting the rows;
+// throws on unreadable input or a failed write.
+HeadingCounts write_headings(const HeadingArgs& a, const HeadingSetup& s, std::FILE* out) {
+  HeadingCounts counts;
+  io::SampleReader reader(a.file, s.ro);
+  io::Row row;
+  bool first = true, accel = false;
+  while (reader.next(row)) {
+    if (first) {
+      accel = reader.info().has_accel;
+      print_heading_header(out, reader, accel, a.declination_deg.has_value());
+      first = false;
+    }
+    const core::Heading h = row_heading(s, row, accel);
+    print_heading_row(out, h, accel, a.declination_deg);
+    ++counts.rows;
+    if (!h.reliable) ++counts.unreliable;
+  }
+  if (std::fflush(out) != 0) throw std::system_error(errno, std::generic_category(), "write");
+  return counts;
+}
+
+// The headings to -o (atomically) or standard output, counted into *counts. -1 when written,
+// else the exit code (0 when standard output was closed early).
+int write_output(const HeadingArgs& a, const HeadingSetup& s, HeadingCounts* counts) {
   std::optional<io::AtomicFileWriter> file;
   std::FILE* out = stdout;
-  std::size_t rows = 0, unreliable = 0;
   try {
     if (!a.output.empty()) {
       file.emplace(a.output);
       out = file->stream();
     }
-    io::SampleReader reader(a.file, ro);
-    io::Row row;
-    bool first = true, accel = false;
-    while (reader.next(row)) {
-      if (first) {
-        accel = reader.info().has_accel;
-        if (!accel)
-          fmt::print(stderr,
-                     "magcal heading: no accelerometer columns in {}: level heading only (seed "
-                     "eq. 1), tilt is not compensated; pitch_deg and roll_deg are left empty\n",
-                     reader.name());
-        fmt::print(out, "heading_deg,pitch_deg,roll_deg,dip_deg{},reliable\n",
-                   a.declination_deg ? ",true_heading_deg" : "");
-        first = false;
-      }
-      const Eigen::Vector3d m_cal = rec.calibration.apply(row.mag);
-      const Eigen::Vector3d m_body =
-          mag_to_body.apply(alignment ? (*alignment * m_cal).eval() : m_cal);
-      const core::Heading h = accel ? core::tilt_compensated_heading<double>(
-                                          m_body, accel_to_body.apply(row.accel), method)
-                                    : core::level_heading<double>(m_body);
-      if (accel)
-        fmt::print(out, "{:.3f},{:.3f},{:.3f},{:.3f}", h.heading_deg, h.attitude.pitch_deg,
-                   h.attitude.roll_deg, h.dip_deg);
-      else
-        fmt::print(out, "{:.3f},,,{:.3f}", h.heading_deg, h.dip_deg);
-      if (a.declination_deg)
-        fmt::print(out, ",{:.3f}", core::wrap_360(h.heading_deg + *a.declination_deg));
-      fmt::print(out, ",{}\n", h.reliable ? 1 : 0);
-      ++rows;
-      if (!h.reliable) ++unreliable;
-    }
-    if (std::fflush(out) != 0) throw std::system_error(errno, std::generic_category(), "write");
+    *counts = write_headings(a, s, out);
     if (file) file->commit();
   } catch (const io::InputError& e) {
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());
@@ -161,11 +216,24 @@ int run_heading(HeadingArgs a) {
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());
     return kExitOutput;
   }
-  if (unreliable > 0)
+  return -1;
+}
+
+// magcal heading: the exit code.
+int run_heading(HeadingArgs a) {
+  if (const int rc = resolve_declination(&a); rc >= 0) return rc;
+  HeadingSetup s;
+  if (const int rc = load_record(a, &s); rc >= 0) return rc;
+  if (const int rc = setup_reader(a, &s); rc >= 0) return rc;
+  if (const int rc = load_alignment(a, &s); rc >= 0) return rc;
+  s.method = a.tilt == "seed" ? core::TiltMethod::kSeed : core::TiltMethod::kStandard;
+  HeadingCounts counts;
+  if (const int rc = write_output(a, s, &counts); rc >= 0) return rc;
+  if (counts.unreliable > 0)
     fmt::print(stderr,
                "magcal heading: warning: {} of {} rows have |pitch| > {:.0f} degrees or almost "
                "no horizontal field; their heading is unreliable (column reliable = 0)\n",
-               unreliable, rows, core::kMaxReliablePitchDeg);
+               counts.unreliable, counts.rows, core::kMaxReliablePitchDeg);
   return kExitOk;
 }
 
