@@ -538,26 +538,9 @@ int run_fit(FitArgs a) {
   }
 }
 
-}  // namespace
-
-void add_fit_command(CLI::App& app, int* exit_code) {
-  auto args = std::make_shared<FitArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "fit",
-      "Fit a calibration to raw magnetometer samples.\n\n"
-      "Input: CSV, TSV, semicolon or whitespace separated; a header row is recognised by names\n"
-      "such as mx,my,mz / mag_x / magX / 'Magnetometer X (uT)' (or x,y,z); headerless 3-column\n"
-      "files are x,y,z. Leading preamble lines, '#' comments and blank lines are skipped.\n\n"
-      "Methods: ml (default; maximum-likelihood geometric fit, Levenberg-Marquardt),\n"
-      "ellipsoid (algebraic, full soft iron), ellipsoid-rls (the seed's recursive least\n"
-      "squares, axis-aligned), sphere-newton (hard iron only, Gauss-Newton), minmax (per-axis\n"
-      "extremes). Exit codes: 0 ok, 2 usage, 3 bad input, 4 refused (data cannot support the\n"
-      "fit; the message says why), 5 output not written, 6 fitted but the verdict is poor\n"
-      "(the output is written only with --accept-poor).\n\n"
-      "Quality: the report lists coverage, rejected samples (robust loss), the 1-sigma\n"
-      "uncertainty of b and W, the predicted heading error and a verdict (good, acceptable,\n"
-      "poor) with its reasons (docs/quality.md).");
-  add_input_options(cmd, &args->in);
+// Registers -m, --model, -F and the fitters' tuning options (iterations, tolerance, RLS
+// forgetting factor), in the --help order.
+void add_method_options(CLI::App* cmd, FitArgs* args) {
   cmd->add_option("-m,--method", args->fit.method, "Fitting method")
       ->check(CLI::IsMember(method_names()))
       ->capture_default_str();
@@ -580,6 +563,11 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--forgetting-factor", args->fit.forgetting_factor,
                   "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
       ->capture_default_str();
+}
+
+// Registers -o, the sensor and alignment options and the geomagnetic model for F, in the --help
+// order.
+void add_sensor_and_field_options(CLI::App* cmd, FitArgs* args) {
   cmd->add_option("-o,--output", args->output,
                   "Write the calibration JSON here (atomically: a failed run leaves an existing\n"
                   "file untouched)");
@@ -605,6 +593,11 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--units", args->units, "Units of the model's field strength")
       ->check(CLI::IsMember({"nT", "uT", "mT", "T", "gauss", "mG"}))
       ->capture_default_str();
+}
+
+// Registers --robust, the sample selection (--rows, --max-samples), --dip and the output and
+// report switches, in the --help order.
+void add_selection_and_output_options(CLI::App* cmd, FitArgs* args) {
   cmd->add_option("--robust", args->fit.robust,
                   "ml: robust loss against disturbed samples: auto (Cauchy when more than 0.5 %\n"
                   "of the samples lie beyond 5 sigma), none, huber, cauchy")
@@ -628,6 +621,31 @@ void add_fit_command(CLI::App& app, int* exit_code) {
   cmd->add_flag("--json", args->json, "Print the calibration as JSON instead of text");
   cmd->add_flag("--compare", args->compare, "Run every method and print a comparison table");
   cmd->add_flag("-q,--quiet", args->quiet, "No notices on standard error");
+}
+
+}  // namespace
+
+void add_fit_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<FitArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "fit",
+      "Fit a calibration to raw magnetometer samples.\n\n"
+      "Input: CSV, TSV, semicolon or whitespace separated; a header row is recognised by names\n"
+      "such as mx,my,mz / mag_x / magX / 'Magnetometer X (uT)' (or x,y,z); headerless 3-column\n"
+      "files are x,y,z. Leading preamble lines, '#' comments and blank lines are skipped.\n\n"
+      "Methods: ml (default; maximum-likelihood geometric fit, Levenberg-Marquardt),\n"
+      "ellipsoid (algebraic, full soft iron), ellipsoid-rls (the seed's recursive least\n"
+      "squares, axis-aligned), sphere-newton (hard iron only, Gauss-Newton), minmax (per-axis\n"
+      "extremes). Exit codes: 0 ok, 2 usage, 3 bad input, 4 refused (data cannot support the\n"
+      "fit; the message says why), 5 output not written, 6 fitted but the verdict is poor\n"
+      "(the output is written only with --accept-poor).\n\n"
+      "Quality: the report lists coverage, rejected samples (robust loss), the 1-sigma\n"
+      "uncertainty of b and W, the predicted heading error and a verdict (good, acceptable,\n"
+      "poor) with its reasons (docs/quality.md).");
+  add_input_options(cmd, &args->in);
+  add_method_options(cmd, args.get());
+  add_sensor_and_field_options(cmd, args.get());
+  add_selection_and_output_options(cmd, args.get());
   cmd->callback([args, exit_code]() { *exit_code = run_fit(*args); });
 }
 
