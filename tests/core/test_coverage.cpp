@@ -70,10 +70,7 @@ TEST(Coverage, SectorsFollowTheAzimuthDefinition) {
 TEST(Coverage, APlanarTurnCoversOnlyItsBand) {
   // Yaw only, level, dip 60: the field stays at z = sin(60) = 0.87 in the body: band 1 only.
   CoverageMap map;
-  for (int i = 0; i < 3600; ++i) {
-    const double yaw = 2 * M_PI * i / 3600;
-    map.update(Eigen::Vector3d(0.5 * std::cos(yaw), -0.5 * std::sin(yaw), 0.866));
-  }
+  for (const auto& d : magcal::test::horizontal_circle({0, 0, 0.866}, 0.5, 3600)) map.update(d);
   EXPECT_EQ(map.covered_cells(), 15);
   EXPECT_DOUBLE_EQ(map.percent(), 15.0);
   for (int c = 1; c < 16; ++c) EXPECT_TRUE(map.covered(c));

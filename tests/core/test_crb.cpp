@@ -72,19 +72,6 @@ Eigen::MatrixXd numeric_bound(ModelKind model, const Calibration<double>& truth,
   return (j.transpose() * var.cwiseInverse().asDiagonal() * j).inverse();
 }
 
-// N directions of a Fibonacci lattice: as uniform on the sphere as N points get, so that sums over
-// them equal the sphere's integrals to about 1 / N.
-std::vector<Eigen::Vector3d> fibonacci_directions(int n) {
-  std::vector<Eigen::Vector3d> d;
-  const double golden = kPi * (3.0 - std::sqrt(5.0));
-  for (int i = 0; i < n; ++i) {
-    const double z = 1.0 - (2.0 * i + 1.0) / n;
-    const double r = std::sqrt(1.0 - z * z);
-    d.emplace_back(r * std::cos(golden * i), r * std::sin(golden * i), z);
-  }
-  return d;
-}
-
 TEST(CramerRao, EqualsTheNumericallyDifferentiatedFisherInformation) {
   int case_no = 0;
   for (ModelKind model : {ModelKind::kOffset, ModelKind::kDiagonal, ModelKind::kFull}) {
@@ -146,9 +133,7 @@ TEST(CramerRao, HeadingGradientMatchesAPerturbedLevelHeading) {
   const double dip = 55.0;
   std::normal_distribution<double> nd;
   for (double psi_deg : {0.0, 37.0, 130.0, 222.0, 311.0}) {
-    const double psi = psi_deg * kPi / 180.0, i = dip * kPi / 180.0;
-    const Eigen::Vector3d m(std::cos(i) * std::cos(psi), -std::cos(i) * std::sin(psi), std::sin(i));
-    const Eigen::Vector3d x = raw_sample(truth, m);
+    const Eigen::Vector3d x = raw_sample(truth, still_pose(psi_deg, 0, 0, dip, 1.0).m);
     const auto c = core::heading_gradient<double>(truth, ModelKind::kFull, psi_deg, dip);
     const Eigen::VectorXd th = theta_of(ModelKind::kFull, truth);
     Eigen::VectorXd dir(9);
@@ -193,10 +178,8 @@ TEST(CramerRao, MonteCarloOfTheMlFitReachesTheBound) {
     const Eigen::Vector3d e = r.calibration.hard_iron - truth.hard_iron;
     d2 += e.dot(cov_inv * e);
     for (int j = 0; j < headings; ++j) {
-      const double psi_deg = 360.0 * j / headings, psi = psi_deg * kPi / 180.0;
-      const double i = dip * kPi / 180.0;
-      const Eigen::Vector3d m(std::cos(i) * std::cos(psi), -std::cos(i) * std::sin(psi),
-                              std::sin(i));
+      const double psi_deg = 360.0 * j / headings;
+      const Eigen::Vector3d m = still_pose(psi_deg, 0, 0, dip, 1.0).m;  // level, at heading psi
       const Eigen::Vector3d mc = r.calibration.apply(raw_sample(truth, m));
       const double err =
           std::remainder(core::level_heading<double>(mc).heading_deg - psi_deg, 360.0);
@@ -218,10 +201,7 @@ TEST(CramerRao, RefusesWhatCannotBeBounded) {
   Calibration<double> truth;
   truth.field_strength = 50.0;
   // Yaw only (one circle of directions): the full model is not identifiable.
-  std::vector<Eigen::Vector3d> circle;
-  for (int i = 0; i < 100; ++i)
-    circle.emplace_back(0.5 * std::cos(2 * kPi * i / 100), 0.5 * std::sin(2 * kPi * i / 100),
-                        0.866);
+  const std::vector<Eigen::Vector3d> circle = horizontal_circle({0, 0, 0.866}, 0.5, 100);
   EXPECT_EQ(
       core::cramer_rao_bound<double>(truth, std::span<const Eigen::Vector3d>(circle), 0.5).status,
       core::FitStatus::kDegenerate);

@@ -24,8 +24,7 @@ TEST(EllipsoidFit, RecoversNoiseFreeDistortions) {
         const auto r = fit(s);
         ASSERT_EQ(r.status, core::FitStatus::kConverged) << case_no;
         EXPECT_EQ(r.solution, core::EllipsoidSolution::kUnitNorm);
-        EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength, 1e-9)
-            << "case " << case_no;
+        EXPECT_LT(hard_iron_err(r.calibration, truth), 1e-9) << "case " << case_no;
         EXPECT_LT(rel_err(r.calibration.soft_iron, truth.soft_iron), 1e-9) << "case " << case_no;
         EXPECT_NEAR(r.calibration.field_strength, truth.field_strength, 1e-9 * 1075.0);
         EXPECT_NEAR(r.calibration.soft_iron.determinant(), 1.0, 1e-12);
@@ -56,11 +55,7 @@ TEST(EllipsoidFit, NeverReturnsAHyperboloid) {
 }
 
 TEST(EllipsoidFit, RefusesPlanarAndTooFew) {
-  std::vector<Eigen::Vector3d> circle;
-  for (int i = 0; i < 100; ++i) {
-    const double t = 2 * M_PI * i / 100;
-    circle.emplace_back(300 + 50 * std::cos(t), -20 + 50 * std::sin(t), 40);
-  }
+  std::vector<Eigen::Vector3d> circle = horizontal_circle({300, -20, 40}, 50, 100);
   EXPECT_EQ(fit(circle).status, core::FitStatus::kDegenerate);
   circle.resize(9);
   EXPECT_EQ(fit(circle).status, core::FitStatus::kTooFewSamples);

@@ -76,8 +76,7 @@ TEST(EllipsoidRls, WeakPriorEqualsPlainLeastSquaresAndRecoversTruth) {
     const auto r = rls.result();
     ASSERT_EQ(r.status, core::FitStatus::kConverged);
     EXPECT_EQ(r.calibration.model, ModelKind::kDiagonal);
-    EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength, 1e-9)
-        << "seed " << seed;
+    EXPECT_LT(hard_iron_err(r.calibration, truth), 1e-9) << "seed " << seed;
     EXPECT_LT(rel_err(r.calibration.soft_iron, truth.soft_iron), 1e-9);
     EXPECT_NEAR(r.calibration.field_strength, truth.field_strength, 1e-9 * truth.field_strength);
   }
@@ -94,7 +93,7 @@ TEST(EllipsoidRls, SeedPriorBiasIsSmall) {
   for (const auto& x : s) rls.update(x);
   const auto r = rls.result();
   ASSERT_EQ(r.status, core::FitStatus::kConverged);
-  const double bias = (r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength;
+  const double bias = hard_iron_err(r.calibration, truth);
   EXPECT_LT(bias, 1e-3);
   EXPECT_GT(bias, 1e-7);  // it is a real bias: the weak-prior test above removes it
 }

@@ -5,43 +5,28 @@
 #include <Eigen/Geometry>
 #include <random>
 
+#include "../support/matchers.hpp"
+#include "../support/poses.hpp"
+
 namespace {
 
 using magcal::core::Heading;
 using magcal::core::TiltMethod;
+using magcal::test::angle_diff_deg;
+using magcal::test::still_pose;  // a still device at yaw, pitch, roll in a field of 50 and dip
+using magcal::test::StillPose;
 constexpr double kDeg = M_PI / 180.0;
-
-// Body-frame field and specific force of a still device with yaw psi, pitch theta, roll phi
-// (Z-Y-X Euler, NED) in a field of strength 50 and inclination dip.
-struct Pose {
-  Eigen::Vector3d m, f;
-};
-Pose pose(double psi_deg, double theta_deg, double phi_deg, double dip_deg) {
-  const Eigen::Matrix3d r_world_body =
-      (Eigen::AngleAxisd(psi_deg * kDeg, Eigen::Vector3d::UnitZ()) *
-       Eigen::AngleAxisd(theta_deg * kDeg, Eigen::Vector3d::UnitY()) *
-       Eigen::AngleAxisd(phi_deg * kDeg, Eigen::Vector3d::UnitX()))
-          .toRotationMatrix();
-  const Eigen::Vector3d field_ned =
-      50.0 * Eigen::Vector3d(std::cos(dip_deg * kDeg), 0.0, std::sin(dip_deg * kDeg));
-  const Eigen::Vector3d specific_force_ned(0.0, 0.0, -9.80665);  // still: minus gravity
-  return {r_world_body.transpose() * field_ned, r_world_body.transpose() * specific_force_ned};
-}
-
-double angle_diff(double a, double b) {
-  return std::remainder(a - b, 360.0);
-}
 
 TEST(Heading, TiltCompensationRecoversYawPitchRollAndDip) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> yaw(0, 360), pitch(-85, 85), roll(-180, 180);
   for (int i = 0; i < 500; ++i) {
     const double psi = yaw(rng), theta = pitch(rng), phi = roll(rng);
-    const Pose p = pose(psi, theta, phi, 62.0);
+    const StillPose p = still_pose(psi, theta, phi, 62.0);
     const Heading h = magcal::core::tilt_compensated_heading<double>(p.m, p.f);
-    EXPECT_NEAR(angle_diff(h.heading_deg, psi), 0.0, 1e-9) << psi << " " << theta << " " << phi;
+    EXPECT_NEAR(angle_diff_deg(h.heading_deg, psi), 0.0, 1e-9) << psi << " " << theta << " " << phi;
     EXPECT_NEAR(h.attitude.pitch_deg, theta, 1e-9);
-    EXPECT_NEAR(angle_diff(h.attitude.roll_deg, phi), 0.0, 1e-9);
+    EXPECT_NEAR(angle_diff_deg(h.attitude.roll_deg, phi), 0.0, 1e-9);
     EXPECT_NEAR(h.dip_deg, 62.0, 1e-9);
     EXPECT_EQ(h.reliable, std::fabs(theta) <= magcal::core::kMaxReliablePitchDeg);
     EXPECT_GE(h.heading_deg, 0.0);
@@ -51,40 +36,41 @@ TEST(Heading, TiltCompensationRecoversYawPitchRollAndDip) {
 
 TEST(Heading, LevelFormulaIsQuadrantCorrect) {
   for (double psi : {0.0, 30.0, 90.0, 120.0, 180.0, 210.0, 270.0, 300.0, 359.5}) {
-    const Pose p = pose(psi, 0, 0, 60.0);
-    EXPECT_NEAR(angle_diff(magcal::core::level_heading<double>(p.m).heading_deg, psi), 0.0, 1e-9);
+    const StillPose p = still_pose(psi, 0, 0, 60.0);
+    EXPECT_NEAR(angle_diff_deg(magcal::core::level_heading<double>(p.m).heading_deg, psi), 0.0,
+                1e-9);
   }
 }
 
 TEST(Heading, LevelFormulaIsWrongWhenTilted) {
   // Why tilt compensation exists: 20 degrees of roll at a dip of 60 degrees moves the level
   // formula's heading by about 30 degrees at heading 0 (atan(tan(60) sin(20)) = 30.6).
-  const Pose p = pose(0.0, 0.0, 20.0, 60.0);
-  EXPECT_NEAR(std::fabs(angle_diff(magcal::core::level_heading<double>(p.m).heading_deg, 0.0)),
+  const StillPose p = still_pose(0.0, 0.0, 20.0, 60.0);
+  EXPECT_NEAR(std::fabs(angle_diff_deg(magcal::core::level_heading<double>(p.m).heading_deg, 0.0)),
               std::atan(std::tan(60.0 * kDeg) * std::sin(20.0 * kDeg)) / kDeg, 1e-9);
 }
 
 TEST(Heading, SeedRotationMatchesForOneAngleAndDiffersForTwo) {
   for (const auto& [theta, phi] : {std::pair{30.0, 0.0}, std::pair{0.0, -35.0}}) {
-    const Pose p = pose(140.0, theta, phi, 55.0);
+    const StillPose p = still_pose(140.0, theta, phi, 55.0);
     const Heading seed =
         magcal::core::tilt_compensated_heading<double>(p.m, p.f, TiltMethod::kSeed);
-    EXPECT_NEAR(angle_diff(seed.heading_deg, 140.0), 0.0, 1e-9) << theta << " " << phi;
+    EXPECT_NEAR(angle_diff_deg(seed.heading_deg, 140.0), 0.0, 1e-9) << theta << " " << phi;
   }
   // Both angles non-zero: the seed undoes pitch before roll, which is not the inverse of a
   // Z-Y-X attitude, and is off by degrees.
-  const Pose p = pose(140.0, 40.0, 40.0, 55.0);
+  const StillPose p = still_pose(140.0, 40.0, 40.0, 55.0);
   const Heading seed = magcal::core::tilt_compensated_heading<double>(p.m, p.f, TiltMethod::kSeed);
   const Heading standard = magcal::core::tilt_compensated_heading<double>(p.m, p.f);
-  EXPECT_NEAR(angle_diff(standard.heading_deg, 140.0), 0.0, 1e-9);
-  EXPECT_GT(std::fabs(angle_diff(seed.heading_deg, 140.0)), 1.0);
+  EXPECT_NEAR(angle_diff_deg(standard.heading_deg, 140.0), 0.0, 1e-9);
+  EXPECT_GT(std::fabs(angle_diff_deg(seed.heading_deg, 140.0)), 1.0);
 }
 
 TEST(Heading, SeedOptionIsExactlyTheSeedsRotation) {
   // --tilt seed: [X_h Y_h Z_h] = R_x(gamma) R_y(theta) [X Y Z] with the seed's "Roll (theta)" about
   // y and "pitch (gamma)" about x, taken from the accelerometer as our pitch and roll; heading =
   // atan2(-Y_h, X_h). Built here from Eigen's rotation matrices, independently of heading.hpp.
-  const Pose p = pose(77.0, 35.0, -50.0, 58.0);
+  const StillPose p = still_pose(77.0, 35.0, -50.0, 58.0);
   const auto att = magcal::core::attitude_from_accel<double>(p.f);
   const double theta = att.pitch_deg * kDeg, gamma = att.roll_deg * kDeg;
   const Eigen::Matrix3d rx = Eigen::AngleAxisd(gamma, Eigen::Vector3d::UnitX()).toRotationMatrix();
@@ -97,16 +83,16 @@ TEST(Heading, SeedOptionIsExactlyTheSeedsRotation) {
 }
 
 TEST(Heading, FlagsNearVerticalPitch) {
-  const Pose ok = pose(10.0, 79.0, 5.0, 60.0), steep = pose(10.0, 85.0, 5.0, 60.0);
+  const StillPose ok = still_pose(10.0, 79.0, 5.0, 60.0), steep = still_pose(10.0, 85.0, 5.0, 60.0);
   EXPECT_TRUE(magcal::core::tilt_compensated_heading<double>(ok.m, ok.f).reliable);
   EXPECT_FALSE(magcal::core::tilt_compensated_heading<double>(steep.m, steep.f).reliable);
 }
 
 TEST(Heading, FloatAgreesWithDouble) {
-  const Pose p = pose(250.0, -20.0, 33.0, 65.0);
+  const StillPose p = still_pose(250.0, -20.0, 33.0, 65.0);
   const Heading h =
       magcal::core::tilt_compensated_heading<float>(p.m.cast<float>(), p.f.cast<float>());
-  EXPECT_NEAR(angle_diff(h.heading_deg, 250.0), 0.0, 1e-3);
+  EXPECT_NEAR(angle_diff_deg(h.heading_deg, 250.0), 0.0, 1e-3);
 }
 
 TEST(Heading, Wrap360) {

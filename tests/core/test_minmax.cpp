@@ -21,7 +21,7 @@ TEST(MinMax, RecoversOffsetOnFullCoverage) {
   const auto r = mm.result();
   ASSERT_EQ(r.status, core::FitStatus::kConverged);
   EXPECT_EQ(r.samples, 506u);
-  EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength, 1e-12);
+  EXPECT_LT(hard_iron_err(r.calibration, truth), 1e-12);
   EXPECT_NEAR(r.calibration.field_strength, 48.0, 1e-9 * 48.0);
   EXPECT_EQ(r.calibration.model, ModelKind::kOffset);
   EXPECT_TRUE(r.calibration.soft_iron.isIdentity());

@@ -33,7 +33,7 @@ TEST(MlFit, RecoversNoiseFreeDistortionsForEveryCoveringModel) {
           const auto r = fit(s, model);
           ASSERT_TRUE(core::usable(r.status)) << case_no;
           EXPECT_EQ(r.calibration.model, model);
-          EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength, 1e-9)
+          EXPECT_LT(hard_iron_err(r.calibration, truth), 1e-9)
               << "case " << case_no << " model " << core::to_string(model);
           EXPECT_LT(rel_err(r.calibration.soft_iron, truth.soft_iron), 1e-9) << case_no;
           EXPECT_NEAR(r.calibration.field_strength, truth.field_strength, 1e-9 * 1075.0);
@@ -297,11 +297,7 @@ TEST(MlFit, FloatInstantiationIsAccurate) {
 }
 
 TEST(MlFit, RefusesDegenerateData) {
-  Samples circle;
-  for (int i = 0; i < 200; ++i) {
-    const double t = 2 * M_PI * i / 200;
-    circle.emplace_back(30 + 50 * std::cos(t), -20 + 50 * std::sin(t), 40);
-  }
+  const Samples circle = horizontal_circle({30, -20, 40}, 50, 200);
   EXPECT_FALSE(core::usable(fit(circle, ModelKind::kFull).status));
   EXPECT_EQ(fit(Samples(5, Eigen::Vector3d(1, 2, 3)), ModelKind::kFull).status,
             core::FitStatus::kTooFewSamples);

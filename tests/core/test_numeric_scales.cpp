@@ -108,8 +108,7 @@ Samples rescale(const Recording& r, const Scale& s, core::Calibration<double>* t
 
 Errors errors(const Fit& fit, const core::Calibration<double>& truth) {
   const auto& c = fit.calibration;
-  return {(c.hard_iron - truth.hard_iron).norm() / truth.field_strength,
-          rel_err(c.soft_iron, truth.soft_iron),
+  return {hard_iron_err(c, truth), rel_err(c.soft_iron, truth.soft_iron),
           std::abs(c.field_strength - truth.field_strength) / truth.field_strength};
 }
 

@@ -297,9 +297,8 @@ TEST(SeedErrata, RlsGainWithPreviousRegressorDoesNotConverge) {
   // And the corrected filter is accurate: centre within 1e-3 of the field (the P(0) prior's bias).
   const auto r = rls.result();
   ASSERT_EQ(r.status, core::FitStatus::kConverged);
-  record("corrected_hard_iron_error_rel_field",
-         (r.calibration.hard_iron - d.truth.hard_iron).norm() / d.truth.field_strength);
-  EXPECT_LT((r.calibration.hard_iron - d.truth.hard_iron).norm() / d.truth.field_strength, 1e-3);
+  record("corrected_hard_iron_error_rel_field", hard_iron_err(r.calibration, d.truth));
+  EXPECT_LT(hard_iron_err(r.calibration, d.truth), 1e-3);
 }
 
 // eq. 11: for lambda = 1, P - K K^T (1 + a^T P a) = P - K a^T P (K = P a / (1 + a^T P a)).

@@ -21,7 +21,7 @@ TEST(SphereNewton, RecoversNoiseFreeOffset) {
     const Samples s = make_samples(truth, 300, 0.0, rng);
     const auto r = fit(s);
     ASSERT_EQ(r.status, core::FitStatus::kConverged) << "seed " << seed;
-    EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm() / truth.field_strength, 1e-9);
+    EXPECT_LT(hard_iron_err(r.calibration, truth), 1e-9);
     EXPECT_NEAR(r.calibration.field_strength, truth.field_strength, 1e-9 * truth.field_strength);
     EXPECT_LE(r.iterations, 10);
     EXPECT_LT(r.final_cost, 1e-12 * r.initial_cost + 1e-18);

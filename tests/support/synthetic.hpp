@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "magcal/core/calibration.hpp"
+#include "poses.hpp"
 
 namespace magcal::test {
 
@@ -58,11 +59,10 @@ inline Eigen::Vector3d capped_direction(std::mt19937_64& rng, double cap_deg, do
   constexpr double kDeg = M_PI / 180.0;
   std::uniform_real_distribution<double> yaw(0.0, 2 * M_PI), tilt(-cap_deg * kDeg, cap_deg * kDeg);
   const Eigen::Vector3d field_ned(std::cos(dip_deg * kDeg), 0.0, std::sin(dip_deg * kDeg));
-  const Eigen::Matrix3d r_world_body = (Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()) *
-                                        Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitY()) *
-                                        Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()))
-                                           .toRotationMatrix();
-  return r_world_body.transpose() * field_ned;
+  // Drawn roll first, yaw last: the order GCC gave these draws when they were arguments of one
+  // expression, so that the seeded samples stay what they were.
+  const double roll = tilt(rng), pitch = tilt(rng), psi = yaw(rng);
+  return r_world_body(psi, pitch, roll).transpose() * field_ned;
 }
 
 enum class Coverage { kTumble, kCapped45 };
@@ -86,6 +86,11 @@ inline std::vector<Eigen::Vector3d> make_samples(const Calibration<double>& trut
 template <typename A, typename B>
 double rel_err(const A& est, const B& truth) {
   return (est - truth).norm() / truth.norm();
+}
+
+/// Hard-iron error of an estimate relative to the field: |b - b_true| / F_true.
+inline double hard_iron_err(const Calibration<double>& est, const Calibration<double>& truth) {
+  return (est.hard_iron - truth.hard_iron).norm() / truth.field_strength;
 }
 
 }  // namespace magcal::test
