@@ -69,6 +69,7 @@ if(MAGCAL_BUILD_DESKTOP)
 
   magcal_add_test(test_cli cli/test_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_link_libraries(test_cli PRIVATE Eigen3::Eigen)  # support/poses.hpp
   add_dependencies(test_cli magcal)
 
   magcal_add_test(test_report_cli cli/test_report_cli.cpp)

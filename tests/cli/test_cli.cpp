@@ -1,27 +1,28 @@
 // The magcal command line, end to end: exit codes, messages, JSON, atomic output, pipes.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
 #include <tuple>
+#include <vector>
+
 #include "../support/cli_runner.hpp"
+#include "../support/matchers.hpp"
+#include "../support/poses.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kExe = MAGCAL_EXE;
-const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
-
-using Result = magcal::test::CliResult;
+using magcal::test::angle_diff_deg;
+using magcal::test::kQmc;
+using magcal::test::read_json;
 using magcal::test::slurp;
+using Result = magcal::test::CliResult;
 
 class Cli : public magcal::test::CliTest {};
 
@@ -60,7 +61,7 @@ TEST_F(Cli, JsonHasTheDocumentedKeys) {
 TEST_F(Cli, FitThenApplyGivesTheFieldStrength) {
   const fs::path cal = dir_ / "cal.json", out = dir_ / "cal.csv";
   ASSERT_EQ(run("fit -q --field-strength 50 -o '" + cal.string() + "' '" + kQmc + "'").code, 0);
-  const auto j = nlohmann::json::parse(slurp(cal));
+  const auto j = read_json(cal);
   EXPECT_DOUBLE_EQ(j.at("field_strength").get<double>(), 50.0);
   const Result r = run("apply -c '" + cal.string() + "' -o '" + out.string() + "' '" + kQmc + "'");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -120,11 +121,8 @@ TEST_F(Cli, AxisRemapMovesTheOffset) {
 
 TEST_F(Cli, RefusesPlanarDataAndKeepsThePreviousCalibration) {
   std::string text = "mx,my,mz\n";
-  for (int i = 0; i < 200; ++i) {
-    const double t = 2 * M_PI * i / 200;
-    text += std::to_string(300 + 50 * std::cos(t)) + "," + std::to_string(-20 + 50 * std::sin(t)) +
-            ",40\n";
-  }
+  for (const auto& x : magcal::test::horizontal_circle({300, -20, 40}, 50, 200))
+    text += std::to_string(x.x()) + "," + std::to_string(x.y()) + ",40\n";
   const fs::path circle = write("circle.csv", text);
   const fs::path cal = write("cal.json", "previous good calibration");
   const Result r = run("fit --model full '" + circle.string() + "' -o '" + cal.string() + "'");
@@ -178,14 +176,12 @@ TEST_F(Cli, ApplyRejectsABadCalibration) {
 }
 
 TEST_F(Cli, ApplyIntoAClosedPipeIsQuiet) {
-  const fs::path cal = dir_ / "cal.json";
-  ASSERT_EQ(run("fit -q -o '" + cal.string() + "' '" + kQmc + "'").code, 0);
-  const std::string cmd = "set -o pipefail; '" + kExe + "' apply -c '" + cal.string() + "' '" +
-                          kQmc + "' 2> '" + (dir_ / "err").string() + "' | head -n 2 > /dev/null";
-  const int status = std::system(("bash -c \"" + cmd + "\"").c_str());
-  EXPECT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
-  EXPECT_EQ(slurp(dir_ / "err"), "");
+  const std::string cal = path("cal.json");
+  ASSERT_EQ(run("fit -q -o '" + cal + "' '" + kQmc + "'").code, 0);
+  EXPECT_EQ(sh("\"$MAGCAL\" apply -c " + cal + " " + kQmc + " 2> " + path("err") +
+               " | head -n 2 > /dev/null"),
+            0);
+  EXPECT_EQ(slurp(path("err")), "");
 }
 
 }  // namespace
@@ -208,28 +204,15 @@ namespace {
 // Rows mx,my,mz,ax,ay,az of a still device at known yaw/pitch/roll in a field of 50 (dip 60),
 // with a hard-iron offset (10, -5, 3) that the calibration below removes.
 std::string heading_rows(bool with_accel) {
-  const double d = M_PI / 180.0;
   const double poses[][3] = {{0, 0, 0}, {90, 10, -20}, {200, -30, 40}, {315, 85, 0}};
   std::string text = with_accel ? "mx,my,mz,ax,ay,az\n" : "mx,my,mz\n";
   for (const auto& p : poses) {
-    const double psi = p[0] * d, th = p[1] * d, ph = p[2] * d;
-    // R = Rz(psi) Ry(theta) Rx(phi); body = R^T world.
-    const double cps = std::cos(psi), sps = std::sin(psi), ct = std::cos(th), st = std::sin(th),
-                 cp = std::cos(ph), sp = std::sin(ph);
-    const double r[3][3] = {{cps * ct, cps * st * sp - sps * cp, cps * st * cp + sps * sp},
-                            {sps * ct, sps * st * sp + cps * cp, sps * st * cp - cps * sp},
-                            {-st, ct * sp, ct * cp}};
-    const double mw[3] = {50 * std::cos(60 * d), 0, 50 * std::sin(60 * d)}, fw[3] = {0, 0, -9.8};
-    double mb[3], fb[3];
-    for (int i = 0; i < 3; ++i) {
-      mb[i] = r[0][i] * mw[0] + r[1][i] * mw[1] + r[2][i] * mw[2];
-      fb[i] = r[0][i] * fw[0] + r[1][i] * fw[1] + r[2][i] * fw[2];
-    }
+    const auto [m, f] = magcal::test::still_pose(p[0], p[1], p[2], 60.0, 50.0, 9.8);
     char line[256];
-    std::snprintf(line, sizeof line, "%.9f,%.9f,%.9f", mb[0] + 10, mb[1] - 5, mb[2] + 3);
+    std::snprintf(line, sizeof line, "%.9f,%.9f,%.9f", m.x() + 10, m.y() - 5, m.z() + 3);
     text += line;
     if (with_accel) {
-      std::snprintf(line, sizeof line, ",%.9f,%.9f,%.9f", fb[0], fb[1], fb[2]);
+      std::snprintf(line, sizeof line, ",%.9f,%.9f,%.9f", f.x(), f.y(), f.z());
       text += line;
     }
     text += "\n";
@@ -260,11 +243,11 @@ TEST_F(Cli, HeadingIsTiltCompensatedAndFlagsSteepPitch) {
                           &true_heading, &reliable),
               6)
         << line;
-    EXPECT_NEAR(std::remainder(heading - e[0], 360.0), 0.0, 0.002) << line;
+    EXPECT_NEAR(angle_diff_deg(heading, e[0]), 0.0, 0.002) << line;
     EXPECT_NEAR(pitch, e[1], 0.002);
     EXPECT_NEAR(roll, e[2], 0.002);
     EXPECT_NEAR(dip, 60.0, 0.002);
-    EXPECT_NEAR(std::remainder(true_heading - e[0] - 5.0, 360.0), 0.0, 0.002);
+    EXPECT_NEAR(angle_diff_deg(true_heading, e[0] + 5.0), 0.0, 0.002);
     EXPECT_EQ(reliable, static_cast<int>(e[3]));
   }
   EXPECT_NE(r.err.find("1 of 4 rows"), std::string::npos) << r.err;
@@ -352,7 +335,7 @@ TEST_F(Cli, LocationAndDateGiveFieldStrengthAndDeclination) {
   const Result fit =
       run("fit -o '" + cal.string() + "' --location 40,-105,1.6 --date 2026-12-13 '" + kQmc + "'");
   ASSERT_EQ(fit.code, 0) << fit.err;
-  EXPECT_NEAR(nlohmann::json::parse(slurp(cal)).at("field_strength").get<double>(), f_ut, 1e-9);
+  EXPECT_NEAR(read_json(cal).at("field_strength").get<double>(), f_ut, 1e-9);
   EXPECT_NE(fit.err.find("the input is not in uT"), std::string::npos) << fit.err;  // raw counts
 
   const fs::path offset_cal = write("offset.json", kOffsetCalibration);
@@ -369,7 +352,7 @@ TEST_F(Cli, LocationAndDateGiveFieldStrengthAndDeclination) {
                         &true_heading),
             5)
       << line;
-  EXPECT_NEAR(std::remainder(true_heading - heading - declination, 360.0), 0.0, 0.002);
+  EXPECT_NEAR(angle_diff_deg(true_heading - heading, declination), 0.0, 0.002);
 
   EXPECT_EQ(
       run("heading -c '" + offset_cal.string() + "' --location 40,-105 '" + data.string() + "'")
@@ -386,16 +369,15 @@ TEST_F(Cli, LocationAndDateGiveFieldStrengthAndDeclination) {
 namespace {
 
 TEST_F(Cli, CalibratesAnAccelerometer) {
-  // Still poses spread over the sphere (a golden-angle spiral): specific force of magnitude g
+  // Still poses spread over the sphere (a Fibonacci lattice): specific force of magnitude g
   // seen through a bias (0.12, -0.2, 0.05) m/s^2 and per-axis gains (1.02, 0.97, 1.01).
   std::string text = "time,ax,ay,az,mx,my,mz\n";
-  for (int i = 0; i < 400; ++i) {
-    const double z = -1.0 + (2.0 * i + 1.0) / 400.0, t = 2.399963229728653 * i;
-    const double r = std::sqrt(1 - z * z);
-    const double f[3] = {9.80665 * r * std::cos(t), 9.80665 * r * std::sin(t), 9.80665 * z};
+  int i = 0;
+  for (const auto& d : magcal::test::fibonacci_directions(400)) {
+    const Eigen::Vector3d f = 9.80665 * d;
     char line[256];
-    std::snprintf(line, sizeof line, "%d,%.9f,%.9f,%.9f,20,-5,40\n", i, 0.12 + 1.02 * f[0],
-                  -0.2 + 0.97 * f[1], 0.05 + 1.01 * f[2]);
+    std::snprintf(line, sizeof line, "%d,%.9f,%.9f,%.9f,20,-5,40\n", i++, 0.12 + 1.02 * f.x(),
+                  -0.2 + 0.97 * f.y(), 0.05 + 1.01 * f.z());
     text += line;
   }
   const fs::path data = write("accel.csv", text);
@@ -425,27 +407,15 @@ namespace {
 TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
   // Magnetometer frame = NED body; the accelerometer chip is turned 90 degrees about z:
   // v_accel = Q v_mag with Q = Rz(90). Hard iron (10, -5, 3) on the magnetometer.
-  const double d = M_PI / 180.0;
   std::string text = "mx,my,mz,ax,ay,az\n";
   std::vector<double> yaws;
   for (int yaw = 0; yaw < 360; yaw += 30)
     for (int pitch : {-40, 0, 40})
       for (int roll : {-50, 0, 50}) {
-        const double psi = yaw * d, th = pitch * d, ph = roll * d;
-        const double cps = std::cos(psi), sps = std::sin(psi), ct = std::cos(th), st = std::sin(th),
-                     cp = std::cos(ph), sp = std::sin(ph);
-        const double r[3][3] = {{cps * ct, cps * st * sp - sps * cp, cps * st * cp + sps * sp},
-                                {sps * ct, sps * st * sp + cps * cp, sps * st * cp - cps * sp},
-                                {-st, ct * sp, ct * cp}};
-        const double mw[3] = {25.0, 0, 43.30127}, fw[3] = {0, 0, -9.81};
-        double mb[3], fb[3];
-        for (int i = 0; i < 3; ++i) {
-          mb[i] = r[0][i] * mw[0] + r[1][i] * mw[1] + r[2][i] * mw[2];
-          fb[i] = r[0][i] * fw[0] + r[1][i] * fw[1] + r[2][i] * fw[2];
-        }
+        const auto [m, f] = magcal::test::still_pose(yaw, pitch, roll, 60.0, 50.0, 9.81);
         char line[256];  // accel frame: Rz(90) (x, y, z) = (-y, x, z)
-        std::snprintf(line, sizeof line, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", mb[0] + 10, mb[1] - 5,
-                      mb[2] + 3, -fb[1], fb[0], fb[2]);
+        std::snprintf(line, sizeof line, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", m.x() + 10, m.y() - 5,
+                      m.z() + 3, -f.y(), f.x(), f.z());
         text += line;
         yaws.push_back(yaw);
       }
@@ -454,7 +424,7 @@ TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
   const Result fit =
       run("fit --model offset --align -o '" + cal.string() + "' '" + data.string() + "'");
   ASSERT_EQ(fit.code, 0) << fit.err;
-  const auto j = nlohmann::json::parse(slurp(cal));
+  const auto j = read_json(cal);
   const double q[3][3] = {{0, -1, 0}, {1, 0, 0}, {0, 0, 1}};
   for (int i = 0; i < 3; ++i)
     for (int k = 0; k < 3; ++k)
@@ -472,7 +442,7 @@ TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
   for (double yaw : yaws) {
     ASSERT_TRUE(std::getline(lines, line));
     const double heading = std::stod(line.substr(0, line.find(',')));
-    EXPECT_NEAR(std::remainder(heading - yaw, 360.0), 0.0, 0.01) << line;
+    EXPECT_NEAR(angle_diff_deg(heading, yaw), 0.0, 0.01) << line;
   }
 }
 
@@ -505,7 +475,7 @@ TEST_F(Cli, HeadingFromEnuInput) {
   std::getline(lines, line);
   for (double expected : {0.0, 90.0, 200.0, 315.0}) {
     ASSERT_TRUE(std::getline(lines, line));
-    EXPECT_NEAR(std::remainder(std::stod(line) - expected, 360.0), 0.0, 0.002) << line;
+    EXPECT_NEAR(angle_diff_deg(std::stod(line), expected), 0.0, 0.002) << line;
   }
 }
 
@@ -545,7 +515,7 @@ TEST_F(Cli, SimulateThenFitRecoversTheTruth) {
   const std::string first = slurp(csv);
   ASSERT_EQ(run(sim).code, 0);
   EXPECT_EQ(slurp(csv), first);  // the same seed, the same bytes
-  const auto t = nlohmann::json::parse(slurp(truth));
+  const auto t = read_json(truth);
   EXPECT_EQ(t["method"], "truth");
   EXPECT_EQ(t["model"], "full");
   EXPECT_EQ(t["simulation"]["motion"], "tumble");

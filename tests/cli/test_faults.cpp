@@ -10,57 +10,26 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "../support/cli_runner.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kExe = MAGCAL_EXE;
-const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
+using magcal::test::kExe;
+using magcal::test::kQmc;
+using magcal::test::slurp;
+using magcal::test::write_file;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-class Faults : public testing::Test {
+// Runs the commands with sh() ("$MAGCAL" is the executable) or fork and exec, in a fresh folder
+// per test; entries() lists what a run left behind there.
+class Faults : public magcal::test::CliTest {
  protected:
-  void SetUp() override {
-    dir_ =
-        fs::temp_directory_path() / ("magcal_faults_" + std::to_string(::getpid()) + "_" +
-                                     testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  /// Runs a bash command line; "$MAGCAL" is the executable under test. Returns the exit status
-  /// (128 + signal when killed).
-  int sh(const std::string& line) {
-    const std::string cmd = "MAGCAL='" + kExe + "' bash -c 'set -o pipefail; " + line + "'";
-    const int status = std::system(cmd.c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
-
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
-  /// Names in the folder, for checking what a run left behind.
-  std::vector<std::string> entries() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir_))
-      names.push_back(e.path().filename().string());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
-
   /// A calibration to apply (fitted once from the bundled recording).
   std::string calibration() {
     const std::string cal = path("cal.json");
@@ -82,8 +51,6 @@ class Faults : public testing::Test {
     for (int i = 0; i < copies; ++i) out << rows;
     return in;
   }
-
-  fs::path dir_;
 };
 
 TEST_F(Faults, FitReadsSamplesFromAPipe) {
@@ -129,7 +96,7 @@ TEST_F(Faults, KilledMidWriteLeavesThePreviousFile) {
   const std::string in = big_input(40);  // 909,800 rows, about 38 MB of output
   const std::string out = path("big.csv");
   const std::string previous = "mx,my,mz,norm\n1,2,3,3.74165739\n";
-  std::ofstream(out, std::ios::binary) << previous;
+  write_file(out, previous);
 
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
@@ -176,7 +143,7 @@ TEST_F(Faults, WriteFailingMidFileLeavesThePreviousFile) {
   const std::string cal = calibration();
   const std::string out = path("big.csv");
   const std::string previous = "previous output\n";
-  std::ofstream(out, std::ios::binary) << previous;
+  write_file(out, previous);
   const std::string err = path("err");
 
   const pid_t pid = ::fork();
@@ -202,7 +169,7 @@ TEST_F(Faults, WriteFailingMidFileLeavesThePreviousFile) {
 }
 
 TEST_F(Faults, OutputInAFolderThatIsAFileFails) {
-  std::ofstream(path("plain")) << "not a folder\n";
+  write("plain", "not a folder\n");
   const std::string err = path("err");
   EXPECT_EQ(sh("\"$MAGCAL\" fit -q -o " + path("plain/cal.json") + " " + kQmc + " 2> " + err), 5);
   EXPECT_NE(slurp(err).find("Not a directory"), std::string::npos) << slurp(err);
@@ -211,7 +178,7 @@ TEST_F(Faults, OutputInAFolderThatIsAFileFails) {
 
 TEST_F(Faults, OutputThatIsAFolderIsLeftAlone) {
   fs::create_directory(path("cal.json"));
-  std::ofstream(path("cal.json/keep")) << "x";
+  write("cal.json/keep", "x");
   const std::string err = path("err");
   EXPECT_EQ(sh("\"$MAGCAL\" fit -q -o " + path("cal.json") + " " + kQmc + " 2> " + err), 5);
   EXPECT_NE(slurp(err).find("cannot write '" + path("cal.json") + "'"), std::string::npos)

@@ -16,12 +16,13 @@
 namespace {
 
 using magcal::test::CliResult;
+using magcal::test::kQmc;
+using magcal::test::read_json;
 using Json = nlohmann::json;
 
 const std::string kPx4 = MAGCAL_TEST_DATA_DIR "/px4/sample_ulg_sensor_combined_mag.csv";
 const std::string kBroad32 =
     MAGCAL_TEST_DATA_DIR "/broad/32_disturbed_attached_magnet_1cm_dec5.csv";
-const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
 
 bool contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
@@ -37,9 +38,7 @@ class QualityCli : public magcal::test::CliTest {
     EXPECT_EQ(r.code, 0) << r.err;
     return csv;
   }
-  Json truth(const std::string& name) {
-    return Json::parse(magcal::test::slurp(path(name + ".json")));
-  }
+  Json truth(const std::string& name) { return read_json(path(name + ".json")); }
 };
 
 // The PX4 flight of the shared data (AK8963 in a nearly level 69 s flight): its field moves in one
@@ -95,7 +94,7 @@ TEST_F(QualityCli, SingleCirclePlanarFallbackAndOffset2d) {
   {
     const CliResult r = run("fit --accept-poor -q -o '" + path("cal.json") + "' '" + csv + "'");
     EXPECT_EQ(r.code, 6) << r.err;
-    const Json j = Json::parse(magcal::test::slurp(path("cal.json")));
+    const Json j = read_json(path("cal.json"));
     EXPECT_EQ(j.at("model"), "offset-2d");
     EXPECT_EQ(j.at("quality").at("verdict").at("rating"), "poor");
   }

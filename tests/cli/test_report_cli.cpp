@@ -1,13 +1,8 @@
 // magcal report, end to end: the page for the bundled recording and for simulated data with a
 // known truth, exit codes, atomic output, and the size of a 1,000,000-row report.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdio>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -15,21 +10,16 @@
 #include <string>
 
 #include "../support/cli_runner.hpp"
+#include "../support/matchers.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kExe = MAGCAL_EXE;
-const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
-
-using Result = magcal::test::CliResult;
+using magcal::test::count;
+using magcal::test::kQmc;
+using magcal::test::read_json;
 using magcal::test::slurp;
-
-std::size_t count(const std::string& s, const std::string& what) {
-  std::size_t n = 0;
-  for (std::size_t pos = s.find(what); pos != std::string::npos; pos = s.find(what, pos + 1)) ++n;
-  return n;
-}
+using Result = magcal::test::CliResult;
 
 // 6 significant digits, trailing zeros dropped: how the report prints b and F.
 std::string six(double v) {
@@ -42,7 +32,7 @@ class ReportCli : public magcal::test::CliTest {};
 
 TEST_F(ReportCli, BundledRecordingShowsTheFitAndEveryPlot) {
   ASSERT_EQ(run("fit --quiet --json '" + kQmc + "' -o '" + path("cal.json") + "'").code, 0);
-  const auto cal = nlohmann::json::parse(slurp(path("cal.json")));
+  const auto cal = read_json(path("cal.json"));
   for (const std::string mode : {"fit", "calibration"}) {
     const std::string out = path(mode + ".html");
     const Result r = run("report '" + kQmc + "' -o '" + out + "' --units counts" +
@@ -106,17 +96,18 @@ TEST_F(ReportCli, SimulatedRecordingHeadingMatchesTheTruth) {
 TEST_F(ReportCli, ExitCodesAndAtomicOutput) {
   EXPECT_EQ(run("report '" + kQmc + "'").code, 2);  // --output is required
   EXPECT_EQ(run("report '" + path("missing.csv") + "' -o '" + path("r.html") + "'").code, 3);
-  std::ofstream(path("bad.json")) << "{\"format\": \"something else\"}";
+  write("bad.json", "{\"format\": \"something else\"}");
   EXPECT_EQ(
       run("report '" + kQmc + "' -c '" + path("bad.json") + "' -o '" + path("r.html") + "'").code,
       3);
-  std::ofstream(path("line.csv")) << "mx,my,mz\n1,2,3\n2,4,6\n3,6,9\n4,8,12\n5,10,15\n6,12,18\n"
-                                     "7,14,21\n8,16,24\n9,18,27\n10,20,30\n11,22,33\n12,24,36\n";
+  write("line.csv",
+        "mx,my,mz\n1,2,3\n2,4,6\n3,6,9\n4,8,12\n5,10,15\n6,12,18\n"
+        "7,14,21\n8,16,24\n9,18,27\n10,20,30\n11,22,33\n12,24,36\n");
   const Result refused = run("report '" + path("line.csv") + "' -o '" + path("r.html") + "'");
   EXPECT_EQ(refused.code, 4) << refused.err;
   EXPECT_FALSE(fs::exists(path("r.html")));
   // An existing report is left as it was when the new one cannot be written.
-  std::ofstream(path("old.html")) << "old";
+  write("old.html", "old");
   EXPECT_EQ(run("report '" + path("line.csv") + "' -o '" + path("old.html") + "'").code, 4);
   EXPECT_EQ(slurp(path("old.html")), "old");
   EXPECT_EQ(run("report '" + kQmc + "' -o '" + path("no/such/dir/r.html") + "'").code, 5);

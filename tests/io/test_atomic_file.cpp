@@ -3,66 +3,42 @@
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "../support/files.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using magcal::io::AtomicFileWriter;
 using magcal::io::write_file_atomically;
+using magcal::test::slurp;
 
-/// A fresh, empty folder for one test, removed afterwards.
-class AtomicFile : public testing::Test {
+/// A fresh, empty folder for each test (entries() lists it), removed afterwards.
+class AtomicFile : public magcal::test::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string tmpl = (fs::path(testing::TempDir()) / "magcal_atomic_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr) << tmpl;
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-
-  /// Names in the folder (to check that no temporary is left behind).
-  std::vector<std::string> entries() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir_))
-      names.push_back(e.path().filename().string());
-    return names;
-  }
+  // path(NAME) under another name: the tests' own variables are called path.
+  std::string file(const std::string& name) const { return path(name); }
   bool has_temporaries() const {
     for (const auto& n : entries())
       if (n.find(".tmp-") != std::string::npos) return true;
     return false;
   }
-
-  static std::string read(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
-
-  fs::path dir_;
 };
 
 TEST_F(AtomicFile, WritesAndReadsBack) {
   const std::string path = file("cal.json");
   write_file_atomically(path, "{\"a\": 1}\n");
-  EXPECT_EQ(read(path), "{\"a\": 1}\n");
+  EXPECT_EQ(slurp(path), "{\"a\": 1}\n");
   // Binary contents, embedded NUL, and replacing an existing file.
   const std::string binary("x\0y\r\n\xff", 6);
   write_file_atomically(path, binary);
-  EXPECT_EQ(read(path), binary);
+  EXPECT_EQ(slurp(path), binary);
   write_file_atomically(path, "");
   EXPECT_TRUE(fs::exists(path));
   EXPECT_EQ(fs::file_size(path), 0u);
@@ -82,7 +58,7 @@ TEST_F(AtomicFile, NewFileFollowsTheUmaskAndReplacementKeepsTheMode) {
   write_file_atomically(path, "2");
   ASSERT_EQ(::stat(path.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0600u);
-  EXPECT_EQ(read(path), "2");
+  EXPECT_EQ(slurp(path), "2");
 }
 
 TEST_F(AtomicFile, MissingFolderThrowsWithPathAndReason) {
@@ -126,9 +102,9 @@ TEST_F(AtomicFile, WriterWithoutCommitLeavesTheOldFile) {
     EXPECT_EQ(w.temporary_path().rfind(path + ".tmp-", 0), 0u) << w.temporary_path();
     for (int i = 0; i < 100000; ++i) std::fprintf(w.stream(), "%d,1.5,2.5,3.5\n", i);
     EXPECT_TRUE(has_temporaries());
-    EXPECT_EQ(read(path), "old contents\n");
+    EXPECT_EQ(slurp(path), "old contents\n");
   }
-  EXPECT_EQ(read(path), "old contents\n");
+  EXPECT_EQ(slurp(path), "old contents\n");
   EXPECT_FALSE(has_temporaries());
   EXPECT_EQ(entries(), std::vector<std::string>{"samples.csv"});
 
@@ -139,7 +115,7 @@ TEST_F(AtomicFile, WriterWithoutCommitLeavesTheOldFile) {
     throw std::runtime_error("row 7 is bad");
   } catch (const std::runtime_error&) {
   }
-  EXPECT_EQ(read(path), "old contents\n");
+  EXPECT_EQ(slurp(path), "old contents\n");
   EXPECT_FALSE(has_temporaries());
 
   // No old file: nothing is created.
@@ -163,7 +139,7 @@ TEST_F(AtomicFile, CommitReplacesTheOldContents) {
     EXPECT_EQ(w.temporary_path(), "");
     EXPECT_THROW(w.commit(), std::logic_error);
   }
-  EXPECT_EQ(read(path), expected);
+  EXPECT_EQ(slurp(path), expected);
   EXPECT_EQ(entries(), std::vector<std::string>{"samples.csv"});
 }
 
@@ -172,7 +148,7 @@ TEST_F(AtomicFile, RelativePathInTheCurrentFolder) {
   fs::current_path(dir_);
   write_file_atomically("plain.txt", "here");
   fs::current_path(cwd);
-  EXPECT_EQ(read(file("plain.txt")), "here");
+  EXPECT_EQ(slurp(file("plain.txt")), "here");
   EXPECT_FALSE(has_temporaries());
 }
 

@@ -2,18 +2,16 @@
 #include "magcal/io/calibration_json.hpp"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <bit>
 #include <cmath>
 #include <cstdint>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "../support/files.hpp"
 #include "magcal/io/atomic_file.hpp"
 
 #ifndef MAGCAL_TEST_DATA_DIR
@@ -30,14 +28,10 @@ using magcal::io::load_calibration;
 using magcal::io::parse_calibration;
 using magcal::io::to_json;
 using magcal::io::to_json_string;
+using magcal::test::slurp;
 
 std::string json_file(const std::string& name) {
   return std::string(MAGCAL_TEST_DATA_DIR) + "/json/" + name;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 /// what() of the CalibrationError that loading `path` throws ("" and a failure if none).
@@ -291,14 +285,11 @@ TEST(CalibrationJson, LoadsTheGoodFiles) {
 }
 
 TEST(CalibrationJson, WrittenFileLoadsBack) {
-  const std::filesystem::path dir =
-      std::filesystem::path(testing::TempDir()) / ("magcal_json_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "cal.json").string();
+  const magcal::test::TempDir dir("json");
+  const std::string path = dir.path("cal.json");
   const CalibrationRecord r = sample_record();
   magcal::io::write_file_atomically(path, to_json_string(r));
   expect_identical(r, load_calibration(path));
-  std::filesystem::remove_all(dir);
 }
 
 // ------------------------------------------------------------------------------------------
@@ -392,7 +383,7 @@ TEST(CalibrationJson, ErrorTypes) {
 }
 
 TEST(CalibrationJson, InlineChecks) {
-  const std::string good = read_text(json_file("good_full.json"));
+  const std::string good = slurp(json_file("good_full.json"));
   ASSERT_FALSE(good.empty());
   const auto with = [&](const std::string& from, const std::string& to) {
     std::string s = good;

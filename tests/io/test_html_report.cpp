@@ -6,13 +6,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "../support/files.hpp"
+#include "../support/matchers.hpp"
+#include "../support/synthetic.hpp"
 #include "magcal/io/html_report.hpp"
 #include "magcal/io/svg_plot.hpp"
 
@@ -21,6 +21,7 @@ namespace {
 using magcal::core::Calibration;
 using magcal::io::ellipsoid_outline;
 using magcal::io::ReportInput;
+using magcal::test::count;
 namespace svg = magcal::io::svg;
 
 // A calibration with a full, strongly non-diagonal W (symmetric positive definite).
@@ -34,17 +35,13 @@ Calibration<double> tilted_calibration() {
   return c;
 }
 
-// Points on the raw ellipsoid |W (x - b)| = F: x = b + F W^-1 u for unit vectors u.
+// Points on the raw ellipsoid |W (x - b)| = F: x = b + W^-1 (F u) for random unit vectors u.
 std::vector<Eigen::Vector3d> ellipsoid_points(const Calibration<double>& c, int n,
                                               unsigned seed = 7) {
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;  // any unit vectors will do here: no cross-platform output
-  const Eigen::Matrix3d w_inv = c.soft_iron.inverse();
   std::vector<Eigen::Vector3d> out;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d u = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-    out.push_back(c.hard_iron + c.field_strength * w_inv * u);
-  }
+  for (int i = 0; i < n; ++i)
+    out.push_back(magcal::test::raw_sample(c, magcal::test::random_direction(rng)));
   return out;
 }
 
@@ -163,12 +160,6 @@ TEST(SvgPlot, EqualAxesGiveTheSameScaleOnBothAxes) {
 }
 
 // --- the page --------------------------------------------------------------------------------
-
-std::size_t count(const std::string& s, const std::string& what) {
-  std::size_t n = 0;
-  for (std::size_t pos = s.find(what); pos != std::string::npos; pos = s.find(what, pos + 1)) ++n;
-  return n;
-}
 
 // Element tags balance: every <svg>, <g>, <section>, ... opened is closed, in order.
 bool balanced(const std::string& html, std::string* why) {
@@ -303,18 +294,10 @@ TEST(HtmlReport, RefusesMismatchedInputsAndWritesAtomically) {
   EXPECT_THROW(magcal::io::render_report_html(f.in), std::invalid_argument);
   f.in.calibration.field_strength = 50;
 
-  namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("magcal_report_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const fs::path out = dir / "r.html";
-  magcal::io::write_report(out.string(), f.in);
-  std::ifstream in(out);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  EXPECT_EQ(ss.str(), magcal::io::render_report_html(f.in));
-  EXPECT_THROW(magcal::io::write_report((dir / "no/such/dir/r.html").string(), f.in),
-               std::runtime_error);
-  fs::remove_all(dir);
+  const magcal::test::TempDir dir("report");
+  magcal::io::write_report(dir.path("r.html"), f.in);
+  EXPECT_EQ(magcal::test::slurp(dir.path("r.html")), magcal::io::render_report_html(f.in));
+  EXPECT_THROW(magcal::io::write_report(dir.path("no/such/dir/r.html"), f.in), std::runtime_error);
 }
 
 }  // namespace
