@@ -56,7 +56,8 @@ if(MAGCAL_BUILD_DESKTOP)
     io/test_html_report.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
 
-  # Issue 4 in the core; uses magcal::io's simulator for the figure-8 motion.
+  # The quality checks in the core (geometry, circle fit, robust loss, uncertainty); it links
+  # magcal::io for the simulator's figure-8 motion.
   magcal_add_test(test_quality core/test_quality.cpp)
   target_link_libraries(test_quality PRIVATE magcal::io magcal::core)
 

@@ -1,6 +1,7 @@
-// Issue 4 through the command line: refusals with reasons (real and synthetic), the planar
-// fallback, outliers and their row ranges (BROAD trial 32's magnet), the uncertainty and the
-// verdict in the JSON, and the exit code of a poor calibration.
+// The fit's quality checks through the command line: data that cannot be calibrated is refused
+// with its reason (real and synthetic recordings), planar data falls back to offset-2d, outliers
+// are rejected and reported with their row ranges (BROAD trial 32's magnet), the JSON carries the
+// uncertainty and the verdict, and a poor calibration exits with 6.
 #include <gtest/gtest.h>
 
 #include <cmath>

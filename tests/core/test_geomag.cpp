@@ -100,8 +100,8 @@ void check_test_value_row(const FieldResult& r, const std::vector<double>& w, in
 // WMM2025_FINAL_TEST_VALUES_HIGHPREC.txt: 100 points 2025.0-2029.5, heights 0-100 km. Columns:
 // year, height km, lat, lon, D, I, H, X, Y, Z, F, dD/dt, dI/dt, dH/dt, dX/dt, dY/dt, dZ/dt,
 // dF/dt. Intensities and rates are printed to 1e-6 nT (nT/yr); D and I only to 0.01 deg, the
-// rates of D and I to 1e-6 deg/yr. The tolerances are the (0.01 nT, 0.01 deg) and, for
-// the rates, 0.001 nT/yr and 1e-5 deg/yr: our synthesis is within about 1e-6 of the file.
+// rates of D and I to 1e-6 deg/yr. Every point must agree to 0.01 nT and 0.01 deg (docs/geomag.md)
+// and, for the rates, 0.001 nT/yr and 1e-5 deg/yr: our synthesis is within about 1e-6 of the file.
 TEST(GeomagWmm2025, ReproducesTheHundredHighPrecisionTestPoints) {
   const auto rows = read_table("WMM2025_FINAL_TEST_VALUES_HIGHPREC.txt", 18);
   ASSERT_EQ(rows.size(), 100u);

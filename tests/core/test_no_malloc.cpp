@@ -59,8 +59,8 @@ void run_all() {
   EXPECT_TRUE(magcal::core::usable(ml.status));
   const auto res = magcal::core::residual_stats<Scalar>(ml.calibration, span);
   EXPECT_LT(res.rms_percent, Scalar(0.1));
-  // Issue 4: the robust fit (median sphere, trimmed refits, Cauchy IRLS), its covariance, the
-  // geometry check and the circle fit are heap-free too.
+  // The quality checks are heap-free too: the robust fit (median sphere, trimmed refits, Cauchy
+  // IRLS), its covariance, the geometry check and the circle fit.
   magcal::core::MlFitOptions<Scalar> robust;
   robust.loss = magcal::core::RobustLoss::kCauchy;
   const auto rml = magcal::core::fit_ml<Scalar>(span, robust);

@@ -1,5 +1,6 @@
-// Issue 4 in the core: geometry of the samples, the planar circle fit, the robust loss, and the
-// uncertainty of the ML fit against the spread of repeated fits.
+// The fit's quality checks in the core: the samples' geometry is classified (identical, collinear,
+// planar, volume), the planar circle fit finds the centre, the robust loss rejects disturbances,
+// and the ML fit's predicted uncertainty matches the spread of repeated fits.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -125,8 +126,8 @@ TEST(MlUncertainty, CovarianceMatchesTheCramerRaoBoundAtLargeN) {
                 1.0, 0.05);
 }
 
-// The issue's honesty test: over 50 seeds (N = 500, 1 % noise), the predicted 1-sigma of each
-// hard-iron component is within 25 % of the empirical spread of the estimates, for random
+// The predicted uncertainty is honest: over 50 seeds (N = 500, 1 % noise), the predicted 1-sigma of
+// each hard-iron component is within 25 % of the empirical spread of the estimates, for random
 // orientations and for the figure-8 motion.
 void expect_sigma_matches_spread(io::Motion motion) {
   constexpr int kSeeds = 50;
@@ -183,8 +184,9 @@ TEST(MlUncertainty, HeadingSigmaScalesAsOneOverRootN) {
   EXPECT_NEAR(h[0] / h[1], 4.0, 0.4);
 }
 
-// Bursts of 5 F disturbances on 10 % of the samples: the robust fit's hard-iron error is at most
-// 1.5 times the same fit's error on the clean samples (the issue's target), averaged over seeds.
+// Bursts of 5 F disturbances on 10 % of the samples: the robust fit's RMS hard-iron error over 20
+// seeds is at most 1.5 times the same fit's error on the clean samples alone, while least squares
+// on all samples errs at least 3 times as much; the disturbed samples are nearly all rejected.
 TEST(RobustMl, TenPercentBurstsOfFiveTimesTheField) {
   double clean_sq = 0, dirty_sq = 0, plain_sq = 0;
   std::size_t rejected_outliers = 0, rejected_clean = 0, outliers = 0;

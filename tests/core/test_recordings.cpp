@@ -105,8 +105,8 @@ std::vector<Row> read_rows() {
 
 // RMS heading error against the truth after removing one constant offset (the circular mean:
 // the truth's north is not exactly magnetic north). `alignment` maps the calibrated magnetometer
-// into the accelerometer frame (identity: none). Quasi-static rows as the issue defines them:
-// |a| within 0.3 m/s^2 of g, gyro below 0.3 rad/s, |pitch| < 60 deg.
+// into the accelerometer frame (identity: none). Quasi-static rows as docs/accuracy.md counts
+// them: |a| within 0.3 m/s^2 of g, gyro below 0.3 rad/s, |pitch| < 60 deg.
 struct HeadingError {
   std::size_t rows = 0;
   double rms_deg = 0, offset_deg = 0;
