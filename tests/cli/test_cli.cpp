@@ -450,7 +450,7 @@ TEST_F(Cli, AlignmentIsFoundAndUsedByHeading) {
 
 namespace {
 
-TEST_F(Cli, HeadingFromEnuInput) {
+TEST_F(Cli, EnuInputGivesTheSameHeadingsAsNed) {
   // The same poses written in ENU sensor axes (x right, y forward, z up): x_enu = y_ned,
   // y_enu = x_ned, z_enu = -z_ned, for both sensors.
   std::istringstream ned(heading_rows(true));

@@ -227,7 +227,7 @@ TEST_F(QualityCli, OutlierBurstsAreRejectedAndReported) {
 // BROAD trial 32: a magnet attached about 40 to 88 s. The default fit finds the window as
 // disturbed; fitting the window alone with --rows gives the magnet's offset, about
 // (-7, -1, +58) uT, relative to the clean fit after it was removed.
-TEST_F(QualityCli, Broad32MagnetWindow) {
+TEST_F(QualityCli, Broad32MagnetWindowIsRejectedAndItsOffsetMeasured) {
   std::vector<double> time_s;
   {
     std::ifstream f(kBroad32);
@@ -262,7 +262,7 @@ TEST_F(QualityCli, Broad32MagnetWindow) {
     EXPECT_NEAR(magnet[k].get<double>() - clean[k].get<double>(), expected[k], 3.0) << k;
 }
 
-TEST_F(QualityCli, RowsOptionErrors) {
+TEST_F(QualityCli, MalformedRowsOptionIsAUsageError) {
   for (const std::string bad : {"10", "a:5", "0:5", "50:10", "99999:"}) {
     const CliResult r = run("fit --rows " + bad + " '" + kQmc + "'");
     EXPECT_EQ(r.code, 2) << bad << ": " << r.err;
@@ -284,7 +284,8 @@ TEST_F(QualityCli, BundledRecordingIsAcceptable) {
 
 namespace {
 
-// The warnings, each with its message.
+// A fit that stops at the iteration limit, and data whose field strength differs from the
+// geomagnetic model's at the given place and date, still succeed, with a warning saying so.
 TEST_F(QualityCli, WarningsForIterationLimitAndFieldMismatch) {
   const CliResult it = run("fit --max-iterations 1 --json '" + kQmc + "'");
   EXPECT_EQ(it.code, 0) << it.err;

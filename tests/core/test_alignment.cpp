@@ -61,6 +61,9 @@ TEST(Alignment, RecoversAFullRotationAndTheDip) {
   EXPECT_NEAR(r.dip_deg, 64.0, 0.05);
 }
 
+// A 3 degree mounting error under noise is found to 0.2 degrees, the aligned field-gravity angle
+// spreads at least 3 times less than the unaligned one, and the nearest axis-aligned mounting is
+// the identity.
 TEST(Alignment, ThreeDegreesOfMisalignmentWithNoise) {
   const Eigen::Matrix3d truth =
       Eigen::AngleAxisd(3.0 * M_PI / 180.0, Eigen::Vector3d(-2, 1, 3).normalized())

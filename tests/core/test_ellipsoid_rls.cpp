@@ -137,6 +137,7 @@ TEST(EllipsoidRls, RefusesAHyperboloid) {
   EXPECT_LT(rls.coefficients()(3), 0.0);
 }
 
+// With no samples the filter reports too few; a NaN sample is counted as non-finite and not used.
 TEST(EllipsoidRls, TooFewAndNonFinite) {
   Rls rls;
   EXPECT_EQ(rls.result().status, core::FitStatus::kTooFewSamples);

@@ -295,6 +295,8 @@ TEST(GeomagPoles, FieldAtThePoleIsTheLimitAlongTheMeridian) {
   }
 }
 
+// WGS-84 geodetic to geocentric: the equatorial and polar radii, and the geocentric latitude at 45
+// degrees (about 0.19 degrees smaller).
 TEST(GeomagGeodesy, GeodeticToGeocentric) {
   using magcal::core::geodetic_to_geocentric;
   const auto eq = geodetic_to_geocentric({0.0, 10.0, 0.0});
@@ -309,6 +311,9 @@ TEST(GeomagGeodesy, GeodeticToGeocentric) {
   EXPECT_NEAR(mid.latitude_deg, 44.8076, 1e-4);
 }
 
+// Decimal years count days from 1 January in years of 365 or 366 days; impossible dates (30
+// February, month 13, year 0, 29 February outside leap years) are invalid, and their decimal
+// year is NaN.
 TEST(GeomagDates, DecimalYearAndValidation) {
   EXPECT_EQ(decimal_year(2025, 1, 1), 2025.0);
   EXPECT_DOUBLE_EQ(decimal_year(2025, 7, 2), 2025.0 + 182.0 / 365.0);

@@ -95,6 +95,7 @@ TEST(Heading, FloatAgreesWithDouble) {
   EXPECT_NEAR(angle_diff_deg(h.heading_deg, 250.0), 0.0, 1e-3);
 }
 
+// wrap_360 maps any angle into [0, 360), -0 to +0.
 TEST(Heading, Wrap360) {
   EXPECT_DOUBLE_EQ(magcal::core::wrap_360(-30.0), 330.0);
   EXPECT_DOUBLE_EQ(magcal::core::wrap_360(720.0), 0.0);

@@ -160,6 +160,8 @@ TEST_F(MlProperty, ScalingScalesOffsetAndField) {
   EXPECT_LT(rel_err(r.calibration.soft_iron, base_.calibration.soft_iron), 1e-8);
 }
 
+// rescaled_to(F) changes the calibrated field strength only: the relative residual is unchanged
+// and a calibrated sample has norm near the new F.
 TEST_F(MlProperty, RescaledFieldStrength) {
   const auto c = base_.calibration.rescaled_to(50.0);
   const auto res = core::residual_stats<double>(c, std::span<const Eigen::Vector3d>(samples_));

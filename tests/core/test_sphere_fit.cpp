@@ -44,6 +44,7 @@ TEST(SphereNewton, ConvergesFromPartialCoverageWithNoise) {
   EXPECT_LT((r.calibration.hard_iron - truth.hard_iron).norm(), 0.1);
 }
 
+// With fix_radius the radius stays the one given and the centre is still exact on noise-free data.
 TEST(SphereNewton, FixedRadius) {
   std::mt19937_64 rng(3);
   const auto truth = random_truth(rng, ModelKind::kOffset, 0.5, 2.0, 1.0);

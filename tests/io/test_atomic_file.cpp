@@ -143,7 +143,7 @@ TEST_F(AtomicFile, CommitReplacesTheOldContents) {
   EXPECT_EQ(entries(), std::vector<std::string>{"samples.csv"});
 }
 
-TEST_F(AtomicFile, RelativePathInTheCurrentFolder) {
+TEST_F(AtomicFile, WritesARelativePathInTheCurrentFolder) {
   const fs::path cwd = fs::current_path();
   fs::current_path(dir_);
   write_file_atomically("plain.txt", "here");

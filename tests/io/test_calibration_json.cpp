@@ -376,13 +376,19 @@ TEST(CalibrationJson, SyntaxErrorsCarryLineAndColumn) {
   }
 }
 
-TEST(CalibrationJson, ErrorTypes) {
+// A bad file throws a CalibrationError, which callers may also catch as an InputError or a
+// std::runtime_error.
+TEST(CalibrationJson, LoadErrorIsAnInputErrorAndARuntimeError) {
   EXPECT_THROW(load_calibration(json_file("version_2.json")), CalibrationError);
   EXPECT_THROW(load_calibration(json_file("version_2.json")), InputError);
   EXPECT_THROW(load_calibration(json_file("version_2.json")), std::runtime_error);
 }
 
-TEST(CalibrationJson, InlineChecks) {
+// Edits of a good file, one key at a time, are refused with a message that names the key and the
+// wrong value; so are blank text, a bare string, a trailing comma (a syntax error, not
+// "truncated"), an asymmetric W (every offending pair listed) and a singular or nearly singular W.
+// W symmetric to within 1e-9 of |W| is accepted.
+TEST(CalibrationJson, EachBadValueIsNamedInTheMessage) {
   const std::string good = slurp(json_file("good_full.json"));
   ASSERT_FALSE(good.empty());
   const auto with = [&](const std::string& from, const std::string& to) {
@@ -438,7 +444,7 @@ TEST(CalibrationJson, InlineChecks) {
             std::string::npos);
 }
 
-TEST(CalibrationJson, UnreadableFiles) {
+TEST(CalibrationJson, UnreadablePathIsNamedWithTheSystemsReason) {
   const std::string missing = json_file("does_not_exist.json");
   const std::string m = load_error(missing);
   EXPECT_EQ(m.rfind(missing + ": cannot open the calibration file: No such file or directory", 0),
