@@ -60,7 +60,8 @@ if(MAGCAL_BUILD_DESKTOP)
   magcal_add_test(test_pipeline pipeline/test_pipeline.cpp)
   target_link_libraries(test_pipeline PRIVATE magcal::pipeline magcal::io)
 
-  # Issue 4 in the core; uses magcal::io's simulator for the figure-8 motion.
+  # The quality checks in the core (geometry, circle fit, robust loss, uncertainty); it links
+  # magcal::io for the simulator's figure-8 motion.
   magcal_add_test(test_quality core/test_quality.cpp)
   target_link_libraries(test_quality PRIVATE magcal::io magcal::core)
 
@@ -73,6 +74,7 @@ if(MAGCAL_BUILD_DESKTOP)
 
   magcal_add_test(test_cli cli/test_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_link_libraries(test_cli PRIVATE Eigen3::Eigen)  # support/poses.hpp
   add_dependencies(test_cli magcal)
 
   magcal_add_test(test_report_cli cli/test_report_cli.cpp)

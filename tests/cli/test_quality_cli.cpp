@@ -1,6 +1,7 @@
-// Issue 4 through the command line: refusals with reasons (real and synthetic), the planar
-// fallback, outliers and their row ranges (BROAD trial 32's magnet), the uncertainty and the
-// verdict in the JSON, and the exit code of a poor calibration.
+// The fit's quality checks through the command line: data that cannot be calibrated is refused
+// with its reason (real and synthetic recordings), planar data falls back to offset-2d, outliers
+// are rejected and reported with their row ranges (BROAD trial 32's magnet), the JSON carries the
+// uncertainty and the verdict, and a poor calibration exits with 6.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,12 +17,13 @@
 namespace {
 
 using magcal::test::CliResult;
+using magcal::test::kQmc;
+using magcal::test::read_json;
 using Json = nlohmann::json;
 
 const std::string kPx4 = MAGCAL_TEST_DATA_DIR "/px4/sample_ulg_sensor_combined_mag.csv";
 const std::string kBroad32 =
     MAGCAL_TEST_DATA_DIR "/broad/32_disturbed_attached_magnet_1cm_dec5.csv";
-const std::string kQmc = MAGCAL_DATA_DIR "/qmc5883l-tumble/filtered_raw_data.csv";
 
 bool contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
@@ -37,9 +39,7 @@ class QualityCli : public magcal::test::CliTest {
     EXPECT_EQ(r.code, 0) << r.err;
     return csv;
   }
-  Json truth(const std::string& name) {
-    return Json::parse(magcal::test::slurp(path(name + ".json")));
-  }
+  Json truth(const std::string& name) { return read_json(path(name + ".json")); }
 };
 
 // The PX4 flight of the shared data (AK8963 in a nearly level 69 s flight): its field moves in one
@@ -95,7 +95,7 @@ TEST_F(QualityCli, SingleCirclePlanarFallbackAndOffset2d) {
   {
     const CliResult r = run("fit --accept-poor -q -o '" + path("cal.json") + "' '" + csv + "'");
     EXPECT_EQ(r.code, 6) << r.err;
-    const Json j = Json::parse(magcal::test::slurp(path("cal.json")));
+    const Json j = read_json(path("cal.json"));
     EXPECT_EQ(j.at("model"), "offset-2d");
     EXPECT_EQ(j.at("quality").at("verdict").at("rating"), "poor");
   }
@@ -227,7 +227,7 @@ TEST_F(QualityCli, OutlierBurstsAreRejectedAndReported) {
 // BROAD trial 32: a magnet attached about 40 to 88 s. The default fit finds the window as
 // disturbed; fitting the window alone with --rows gives the magnet's offset, about
 // (-7, -1, +58) uT, relative to the clean fit after it was removed.
-TEST_F(QualityCli, Broad32MagnetWindow) {
+TEST_F(QualityCli, Broad32MagnetWindowIsRejectedAndItsOffsetMeasured) {
   std::vector<double> time_s;
   {
     std::ifstream f(kBroad32);
@@ -262,7 +262,7 @@ TEST_F(QualityCli, Broad32MagnetWindow) {
     EXPECT_NEAR(magnet[k].get<double>() - clean[k].get<double>(), expected[k], 3.0) << k;
 }
 
-TEST_F(QualityCli, RowsOptionErrors) {
+TEST_F(QualityCli, MalformedRowsOptionIsAUsageError) {
   for (const std::string bad : {"10", "a:5", "0:5", "50:10", "99999:"}) {
     const CliResult r = run("fit --rows " + bad + " '" + kQmc + "'");
     EXPECT_EQ(r.code, 2) << bad << ": " << r.err;
@@ -284,7 +284,8 @@ TEST_F(QualityCli, BundledRecordingIsAcceptable) {
 
 namespace {
 
-// The warnings, each with its message.
+// A fit that stops at the iteration limit, and data whose field strength differs from the
+// geomagnetic model's at the given place and date, still succeed, with a warning saying so.
 TEST_F(QualityCli, WarningsForIterationLimitAndFieldMismatch) {
   const CliResult it = run("fit --max-iterations 1 --json '" + kQmc + "'");
   EXPECT_EQ(it.code, 0) << it.err;

@@ -100,8 +100,8 @@ void check_test_value_row(const FieldResult& r, const std::vector<double>& w, in
 // WMM2025_FINAL_TEST_VALUES_HIGHPREC.txt: 100 points 2025.0-2029.5, heights 0-100 km. Columns:
 // year, height km, lat, lon, D, I, H, X, Y, Z, F, dD/dt, dI/dt, dH/dt, dX/dt, dY/dt, dZ/dt,
 // dF/dt. Intensities and rates are printed to 1e-6 nT (nT/yr); D and I only to 0.01 deg, the
-// rates of D and I to 1e-6 deg/yr. The tolerances are the (0.01 nT, 0.01 deg) and, for
-// the rates, 0.001 nT/yr and 1e-5 deg/yr: our synthesis is within about 1e-6 of the file.
+// rates of D and I to 1e-6 deg/yr. Every point must agree to 0.01 nT and 0.01 deg (docs/geomag.md)
+// and, for the rates, 0.001 nT/yr and 1e-5 deg/yr: our synthesis is within about 1e-6 of the file.
 TEST(GeomagWmm2025, ReproducesTheHundredHighPrecisionTestPoints) {
   const auto rows = read_table("WMM2025_FINAL_TEST_VALUES_HIGHPREC.txt", 18);
   ASSERT_EQ(rows.size(), 100u);
@@ -295,6 +295,8 @@ TEST(GeomagPoles, FieldAtThePoleIsTheLimitAlongTheMeridian) {
   }
 }
 
+// WGS-84 geodetic to geocentric: the equatorial and polar radii, and the geocentric latitude at 45
+// degrees (about 0.19 degrees smaller).
 TEST(GeomagGeodesy, GeodeticToGeocentric) {
   using magcal::core::geodetic_to_geocentric;
   const auto eq = geodetic_to_geocentric({0.0, 10.0, 0.0});
@@ -309,6 +311,9 @@ TEST(GeomagGeodesy, GeodeticToGeocentric) {
   EXPECT_NEAR(mid.latitude_deg, 44.8076, 1e-4);
 }
 
+// Decimal years count days from 1 January in years of 365 or 366 days; impossible dates (30
+// February, month 13, year 0, 29 February outside leap years) are invalid, and their decimal
+// year is NaN.
 TEST(GeomagDates, DecimalYearAndValidation) {
   EXPECT_EQ(decimal_year(2025, 1, 1), 2025.0);
   EXPECT_DOUBLE_EQ(decimal_year(2025, 7, 2), 2025.0 + 182.0 / 365.0);
