@@ -23,6 +23,7 @@ magcal_add_test(test_core
   core/test_geomag.cpp
   core/test_heading.cpp
   core/test_alignment.cpp
+  core/test_stop_reason.cpp
   core/test_coverage.cpp
   core/test_numeric_scales.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)

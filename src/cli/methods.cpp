@@ -50,7 +50,7 @@ MethodRun run_circle(std::span<const Eigen::Vector3d> samples) {
   run.status = c.status;
   run.iterations = c.iterations;
   if (core::usable(c.status)) {
-    run.calibration = c.as_calibration();
+    run.calibration = c.calibration;
     run.circle = c;
     run.extra["plane"] = {{"normal", {c.normal.x(), c.normal.y(), c.normal.z()}},
                           {"angle_coverage_percent", c.angle_coverage_percent},

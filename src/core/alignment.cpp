@@ -78,6 +78,7 @@ AlignmentResult fit_alignment(std::span<const Vector3<double>> m_cal,
 
   out.r_axis_aligned = r;
   out.status = FitStatus::kMaxIterations;
+  out.stop_reason = StopReason::kMaxIterations;
   // Residuals in angle, not in the dot product: the variance of sin(dip) can be made small by
   // pushing every dip towards 90 degrees, where the sine is flat; angles have no such attractor.
   double phi0 = std::acos(std::fmax(-1.0, std::fmin(1.0, -score(m_cal, f_accel, r).mean)));
@@ -101,6 +102,7 @@ AlignmentResult fit_alignment(std::span<const Vector3<double>> m_cal,
     Eigen::Vector4d delta;
     if (!detail::solve_spd<double, 4>(h, Eigen::Vector4d(-g), &delta)) {
       out.status = FitStatus::kDegenerate;  // too little variety of attitude
+      out.stop_reason = StopReason::kSingularSystem;
       return out;
     }
     const Vector3<double> w = delta.head<3>();
@@ -110,6 +112,7 @@ AlignmentResult fit_alignment(std::span<const Vector3<double>> m_cal,
     out.iterations = it + 1;
     if (delta.norm() < options.step_tolerance) {
       out.status = FitStatus::kConverged;
+      out.stop_reason = StopReason::kStepTolerance;
       break;
     }
   }

@@ -69,6 +69,7 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
   // Gauss-Newton on r_i = |p_i - c| - R: dr/dc = -(p - c) / |p - c|, dr/dR = -1.
   double cost = geometric_cost(samples, pl, t);
   s.status = FitStatus::kMaxIterations;
+  s.stop_reason = StopReason::kMaxIterations;
   for (int it = 0; it < options.max_iterations; ++it) {
     Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
     Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
@@ -84,6 +85,7 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
     s.iterations = it + 1;
     if (!detail::solve_spd<double, 3>(jtj, Eigen::Vector3d(-jtr), &delta)) {
       s.status = FitStatus::kDegenerate;
+      s.stop_reason = StopReason::kSingularSystem;
       return s;
     }
     double step = 1.0, trial = 0;
@@ -93,12 +95,14 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
     }
     if (!(trial <= cost)) {
       s.status = FitStatus::kConverged;  // no step lowers the cost: at the minimum to rounding
+      s.stop_reason = StopReason::kNoDescent;
       break;
     }
     t += step * delta;
     cost = trial;
     if ((step * delta).norm() <= static_cast<double>(options.step_tolerance) * (t(2) + 1e-300)) {
       s.status = FitStatus::kConverged;
+      s.stop_reason = StopReason::kStepTolerance;
       break;
     }
   }
@@ -127,6 +131,10 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
   s.residual_rms = static_cast<Scalar>(pl.scale * std::sqrt(cost / n));
   s.out_of_plane_rms = static_cast<Scalar>(std::sqrt(out_of_plane / n));
   s.angle_coverage_percent = static_cast<Scalar>(100.0 * hit / 36.0);
+  s.calibration.hard_iron = s.centre;
+  s.calibration.soft_iron.setIdentity();
+  s.calibration.field_strength = s.radius;
+  s.calibration.model = ModelKind::kOffset2d;
   return s;
 }
 

@@ -281,33 +281,40 @@ double sigma_at(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
          static_cast<double>(n.scale);
 }
 
+// How a Levenberg-Marquardt run ended: the status of its result and the rule that stopped it.
+struct LoopEnd {
+  FitStatus status;
+  StopReason reason;
+};
+
 // Levenberg-Marquardt from theta with a fixed loss; theta and cur are updated to the best point.
 template <typename Scalar, int K>
-FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
-                     const Loss& loss, const MlFitOptions<Scalar>& options,
-                     Eigen::Matrix<double, 3 + K, 1>* theta_io, Evaluation<K>* cur, int* iterations,
-                     double* initial_cost = nullptr) {
+LoopEnd lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                   const Loss& loss, const MlFitOptions<Scalar>& options,
+                   Eigen::Matrix<double, 3 + K, 1>* theta_io, Evaluation<K>* cur, int* iterations,
+                   double* initial_cost = nullptr) {
   constexpr int N = 3 + K;
   using VecN = Eigen::Matrix<double, N, 1>;
   using MatN = Eigen::Matrix<double, N, N>;
   VecN theta = *theta_io;
   evaluate<Scalar, K>(samples, n, theta, loss, options.runner, cur);
   if (initial_cost) *initial_cost = cur->cost;
-  if (!std::isfinite(cur->cost)) return FitStatus::kNotAnEllipsoid;  // start not positive definite
+  if (!std::isfinite(cur->cost))  // start not positive definite
+    return {FitStatus::kNotAnEllipsoid, StopReason::kNotRun};
   {
     VecN probe;
     if (!detail::solve_spd<double, N>(cur->jtj, VecN::Ones(), &probe))
-      return FitStatus::kDegenerate;
+      return {FitStatus::kDegenerate, StopReason::kNotRun};
   }
   const double step_tol = static_cast<double>(options.step_tolerance);
   const double cost_tol = static_cast<double>(options.cost_tolerance);
   const double se_tol = static_cast<double>(options.standard_error_tolerance);
   double lambda = static_cast<double>(options.initial_lambda);
-  FitStatus status = FitStatus::kMaxIterations;
+  LoopEnd end{FitStatus::kMaxIterations, StopReason::kMaxIterations};
   Evaluation<K> trial;
   for (int it = 0; it < options.max_iterations; ++it) {
     if (cur->cost <= 1e-30 * static_cast<double>(samples.size())) {
-      status = FitStatus::kConverged;  // noise-free data: nothing left to reduce
+      end = {FitStatus::kConverged, StopReason::kZeroCost};  // noise-free: nothing to reduce
       break;
     }
     // The Newton decrement d = g^T (J^T J)^-1 g / 2: the cost decrease the undamped
@@ -324,8 +331,12 @@ FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalizati
         const double var = loss.kind != RobustLoss::kNone ? loss.sigma * loss.sigma
                            : dof > 0                      ? 2.0 * cur->cost / dof
                                                           : 0.0;
-        if (decrement <= cost_tol * cur->cost || 2.0 * decrement <= se_tol * se_tol * var) {
-          status = FitStatus::kConverged;
+        if (decrement <= cost_tol * cur->cost) {
+          end = {FitStatus::kConverged, StopReason::kPredictedDecrease};
+          break;
+        }
+        if (2.0 * decrement <= se_tol * se_tol * var) {
+          end = {FitStatus::kConverged, StopReason::kStandardErrorTolerance};
           break;
         }
       }
@@ -337,7 +348,7 @@ FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalizati
     if (!detail::solve_spd<double, N>(a, VecN(-cur->jtr), &delta)) {
       lambda *= 10;
       if (lambda > 1e16) {
-        status = FitStatus::kDegenerate;
+        end = {FitStatus::kDegenerate, StopReason::kSingularSystem};
         break;
       }
       continue;
@@ -351,23 +362,24 @@ FitStatus lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalizati
       std::swap(*cur, trial);
       lambda = std::max(lambda / 10, 1e-15);
       if (small_step || decrease < cost_tol) {
-        status = FitStatus::kConverged;
+        end = {FitStatus::kConverged,
+               small_step ? StopReason::kStepTolerance : StopReason::kCostTolerance};
         break;
       }
     } else {
       if (small_step) {
-        status = FitStatus::kConverged;  // at the minimum to rounding
+        end = {FitStatus::kConverged, StopReason::kStepTolerance};  // the minimum to rounding
         break;
       }
       lambda *= 10;
       if (lambda > 1e16) {
-        status = FitStatus::kConverged;  // no direction lowers the cost: a minimum
+        end = {FitStatus::kConverged, StopReason::kNoDescent};  // no direction lowers the cost
         break;
       }
     }
   }
   *theta_io = theta;
-  return status;
+  return end;
 }
 
 // Number of samples whose |geometric residual| under c exceeds limit (input units).
@@ -401,14 +413,23 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   theta.template tail<K>() = shape_params<K>(w0);
 
   Evaluation<K> cur;
-  double initial_cost = 0;
+  // The summary takes the status and the stop reason of the run whose result it reports.
+  const auto take = [&s](const LoopEnd& end) {
+    s.status = end.status;
+    s.stop_reason = end.reason;
+  };
+  // A least-squares run from theta; false when its result cannot be used.
+  const auto least_squares = [&]() {
+    double initial_cost = 0;
+    take(lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
+                               &initial_cost));
+    s.initial_cost = static_cast<Scalar>(initial_cost * scale2);
+    return usable(s.status);
+  };
   // Least squares first, unless a robust loss is asked for outright (its start is then robust:
   // fit_ml's trimmed algebraic fit).
   if (options.loss == RobustLoss::kNone || options.loss == RobustLoss::kAuto) {
-    s.status = lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
-                                     &initial_cost);
-    s.initial_cost = static_cast<Scalar>(initial_cost * scale2);
-    if (!usable(s.status)) return s;
+    if (!least_squares()) return s;
   }
 
   // The robust loss: its scale is 1.4826 median |r| at the start unless given, re-estimated at
@@ -441,11 +462,11 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
       VecN theta_try = theta;
       Evaluation<K> e;
       double c0 = 0;
-      const FitStatus st =
+      const LoopEnd end =
           lm_iterate<Scalar, K>(samples, n, loss, options, &theta_try, &e, &s.iterations, &c0);
-      if (!usable(st)) {
+      if (!usable(end.status)) {
         if (!any && options.loss != RobustLoss::kAuto) {
-          s.status = st;
+          take(end);
           return s;
         }
         break;  // keep the last usable solution
@@ -455,7 +476,7 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
       any = true;
       theta = theta_try;
       cur = e;
-      s.status = st;
+      take(end);
       if (fixed_scale) break;
       const double next = sigma_at<Scalar, K>(samples, n, theta);
       const bool settled = std::fabs(next - sigma_robust) <= 0.01 * sigma_robust;
@@ -473,10 +494,7 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
     if (options.loss == RobustLoss::kHuber || options.loss == RobustLoss::kCauchy) {
       // A robust loss was asked for, but the residuals are zero to rounding at the start
       // (noise-free data): nothing to down-weight; least squares from here.
-      s.status = lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
-                                       &initial_cost);
-      s.initial_cost = static_cast<Scalar>(initial_cost * scale2);
-      if (!usable(s.status)) return s;
+      if (!least_squares()) return s;
     }
   }
 

@@ -42,6 +42,11 @@ ModelSelection<Scalar> fit_ml_auto(std::span<const Vector3<Scalar>> samples,
       sel.ok = true;
     }
   }
+  // When no model could be fitted, chosen stays kFull: the full fit's failure is reported.
+  const MlFitSummary<Scalar>& reported = sel.best();
+  sel.status = reported.status;
+  sel.stop_reason = reported.stop_reason;
+  if (sel.ok) sel.calibration = reported.calibration;
   return sel;
 }
 

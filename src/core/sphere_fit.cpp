@@ -67,6 +67,7 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
   A cost = sphere_cost(samples, n, c, r);
   s.initial_cost = static_cast<Scalar>(cost * A(n.scale) * A(n.scale));
   s.status = FitStatus::kMaxIterations;
+  s.stop_reason = StopReason::kMaxIterations;
   for (int it = 0; it < options.max_iterations; ++it) {
     h.setZero();
     g.setZero();
@@ -85,11 +86,13 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
       Eigen::Matrix<A, 3, 1> d3;
       if (!detail::solve_spd<A, 3>(h.template topLeftCorner<3, 3>(), -g.template head<3>(), &d3)) {
         s.status = FitStatus::kDegenerate;
+        s.stop_reason = StopReason::kSingularSystem;
         break;
       }
       delta.template head<3>() = d3;
     } else if (!detail::solve_spd<A, 4>(h, -g, &delta)) {
       s.status = FitStatus::kDegenerate;
+      s.stop_reason = StopReason::kSingularSystem;
       break;
     }
     s.iterations = it + 1;
@@ -117,6 +120,8 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
     }
     if (step_norm < A(options.step_tolerance) || !improved) {
       s.status = FitStatus::kConverged;
+      // No halving lowered the cost: no step was taken, the point is a minimum to rounding.
+      s.stop_reason = improved ? StopReason::kStepTolerance : StopReason::kNoDescent;
       break;
     }
   }

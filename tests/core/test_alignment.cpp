@@ -90,4 +90,39 @@ TEST(Alignment, RefusesTooLittleVariety) {
             magcal::core::FitStatus::kTooFewSamples);
 }
 
+TEST(Alignment, StopReasons) {
+  using magcal::core::FitStatus;
+  using magcal::core::StopReason;
+  // The step rule is the loop's only convergence test: a fit that converges stops by it.
+  const Eigen::Matrix3d truth =
+      Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(1, -1, 2).normalized())
+          .toRotationMatrix();
+  const Data d = tumble(truth, 55.0, 0.003, 1000, 4);
+  const auto r = magcal::core::fit_alignment(d.m, d.f);
+  ASSERT_EQ(r.status, FitStatus::kConverged);
+  EXPECT_EQ(r.stop_reason, StopReason::kStepTolerance);
+  EXPECT_GE(r.iterations, 2);  // 2 degrees off the axis-aligned start: at least one real step
+  magcal::core::AlignmentOptions one;
+  one.max_iterations = 1;
+  const auto r1 = magcal::core::fit_alignment(d.m, d.f, one);
+  EXPECT_EQ(r1.status, FitStatus::kMaxIterations);
+  EXPECT_EQ(r1.stop_reason, StopReason::kMaxIterations);
+  EXPECT_EQ(r1.iterations, 1);
+  // A flat turn: the normal equations of the first step are singular.
+  std::vector<Eigen::Vector3d> m, f;
+  for (int i = 0; i < 100; ++i) {
+    const double yaw = 2 * M_PI * i / 100;
+    const Eigen::Matrix3d rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    m.push_back(rz.transpose() * Eigen::Vector3d(20, 0, 45));
+    f.push_back(Eigen::Vector3d(0, 0, -9.81));
+  }
+  const auto flat = magcal::core::fit_alignment(m, f);
+  EXPECT_EQ(flat.status, FitStatus::kDegenerate);
+  EXPECT_EQ(flat.stop_reason, StopReason::kSingularSystem);
+  EXPECT_EQ(flat.iterations, 0);
+  const auto few = magcal::core::fit_alignment(std::span<const Eigen::Vector3d>(m).first(5),
+                                               std::span<const Eigen::Vector3d>(f).first(5));
+  EXPECT_EQ(few.stop_reason, StopReason::kNotRun);
+}
+
 }  // namespace

@@ -83,7 +83,7 @@ TEST(CircleFit, RecoversTheCentreInAPlaneThatIsNotTheSensorsXy) {
   EXPECT_NEAR(r.residual_rms, 0.2 * std::sqrt(1.0), 0.05);  // the in-plane radial noise
   EXPECT_NEAR(r.out_of_plane_rms, 0.2, 0.03);
   EXPECT_EQ(r.angle_coverage_percent, 100.0);
-  const auto cal = r.as_calibration();
+  const auto& cal = r.calibration;
   EXPECT_EQ(cal.model, ModelKind::kOffset2d);
   // Half a turn: the geometric fit still finds the centre; coverage says half.
   std::mt19937_64 rng2(3);

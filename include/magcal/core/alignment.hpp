@@ -23,10 +23,12 @@
 namespace magcal::core {
 
 struct AlignmentOptions {
-  int max_iterations = 50;
-  double step_tolerance = 1e-12;  ///< radians
+  int max_iterations = 50;        ///< Gauss-Newton iterations at most.
+  double step_tolerance = 1e-12;  ///< Stop when |delta| (radians, with the step of phi) is below.
 };
 
+/// The result of fit_alignment. Like the calibration fitters' summaries: the estimate first, then
+/// status, stop_reason, iterations and samples.
 struct AlignmentResult {
   Matrix3<double> r_accel_mag = Matrix3<double>::Identity();  ///< v_accel = R v_mag
   /// The axis-aligned rotation (a signed permutation) the search started from: not the identity
@@ -35,9 +37,15 @@ struct AlignmentResult {
   double dip_deg = 0;               ///< mean inclination of the field below the horizontal
   double dip_std_deg = 0;           ///< its spread over the samples, with R applied
   double dip_std_identity_deg = 0;  ///< the spread with R = I, for comparison
+  /// kConverged (step below step_tolerance) or kMaxIterations: r_accel_mag may be used;
+  /// kTooFewSamples below 10 samples; kDegenerate for spans of different lengths or a singular
+  /// step (too little variety of attitude); kNonFinite for a NaN or infinite sample.
   FitStatus status = FitStatus::kTooFewSamples;
-  int iterations = 0;
-  std::size_t samples = 0;
+  /// The rule that ended the Gauss-Newton loop: kStepTolerance, kMaxIterations or kSingularSystem;
+  /// kNotRun when the fit stopped before it.
+  StopReason stop_reason = StopReason::kNotRun;
+  int iterations = 0;       ///< Gauss-Newton steps taken
+  std::size_t samples = 0;  ///< sample pairs given
 };
 
 /// `m_cal` calibrated magnetometer samples and `f_accel` specific force, row for row (same length).

@@ -9,14 +9,17 @@
 //     minimise sum_i (|p_i - c| - R)^2     over the centre c (2-D) and the radius R,
 //
 // by Gauss-Newton started from the algebraic (Kasa) circle, halving a step that does not lower
-// the cost. The result, in input units:
+// the cost (at most 30 times). The loop stops when the step is at most step_tolerance of the
+// radius (stop_reason kStepTolerance), when no halving lowers the cost (kNoDescent: a minimum to
+// rounding; both kConverged), after max_iterations (kMaxIterations), or when the normal
+// equations are singular (kSingularSystem, status kDegenerate). The result, in input units:
 //   centre  = mean + c_1 a_1 + c_2 a_2, the point to subtract (the hard iron within the plane;
 //             along the plane's normal a_3 it also holds the vertical field, which data confined to
 //             one plane cannot separate from the hard iron);
 //   radius  = R, the horizontal field strength seen in the plane;
 //   normal  = a_3, the rotation axis (sign: a_1 x a_2).
-// as_calibration() gives the Calibration of model kOffset2d: b = centre, W = I, F = R. It is
-// valid for heading only while the device turns in the fitted plane (tilt breaks it).
+// `calibration` is the Calibration of model kOffset2d: b = centre, W = I, F = R. It is valid for
+// heading only while the device turns in the fitted plane (tilt breaks it).
 //
 // Status: kTooFewSamples below 4 samples; kDegenerate when the samples do not span the plane
 // (collinear) or the normal equations are singular; kNonFinite for a NaN or infinite sample;
@@ -32,32 +35,28 @@ namespace magcal::core {
 
 template <typename Scalar>
 struct CircleFitOptions {
-  int max_iterations = 50;
+  int max_iterations = 50;                ///< Gauss-Newton iterations at most.
   Scalar step_tolerance = Scalar(1e-10);  ///< relative to the radius
 };
 
 template <typename Scalar>
 struct CircleFitSummary {
+  /// kOffset2d: b = centre, W = I, F = radius. Filled when status is usable (kConverged or
+  /// kMaxIterations); otherwise the default calibration.
+  Calibration<Scalar> calibration;
   FitStatus status = FitStatus::kTooFewSamples;
-  Vector3<Scalar> centre = Vector3<Scalar>::Zero();  ///< input units
-  Vector3<Scalar> normal = Vector3<Scalar>::UnitZ();
-  Scalar radius = Scalar(0);        ///< input units
-  Scalar residual_rms = Scalar(0);  ///< RMS of |p - c| - R, input units
+  /// The rule that ended the Gauss-Newton loop (see above); kNotRun when the fit stopped before it.
+  StopReason stop_reason = StopReason::kNotRun;
+  Vector3<Scalar> centre = Vector3<Scalar>::Zero();   ///< input units
+  Vector3<Scalar> normal = Vector3<Scalar>::UnitZ();  ///< unit normal of the plane, a_1 x a_2
+  Scalar radius = Scalar(0);                          ///< input units
+  Scalar residual_rms = Scalar(0);                    ///< RMS of |p - c| - R, input units
   /// RMS distance of the samples from the plane, input units (the data's thickness).
   Scalar out_of_plane_rms = Scalar(0);
   /// Share of 36 sectors of 10 degrees around the centre that hold a sample, in percent.
   Scalar angle_coverage_percent = Scalar(0);
-  int iterations = 0;
-  std::size_t samples = 0;
-
-  Calibration<Scalar> as_calibration() const {
-    Calibration<Scalar> c;
-    c.hard_iron = centre;
-    c.soft_iron = Matrix3<Scalar>::Identity();
-    c.field_strength = radius;
-    c.model = ModelKind::kOffset2d;
-    return c;
-  }
+  int iterations = 0;       ///< Gauss-Newton iterations begun (a singular one included).
+  std::size_t samples = 0;  ///< samples given
 };
 
 template <typename Scalar>

@@ -21,14 +21,22 @@
 // (J^T J + lambda diag(J^T J)) delta = -J^T r; lambda is divided by 10 after an accepted step and
 // multiplied by 10 after a rejected one.
 //
-// Stopping rules (Status): kConverged when |delta| <= step_tolerance (|theta| + step_tolerance), or
-// the relative cost decrease of an accepted step is below cost_tolerance, or the decrease the
-// Gauss-Newton step predicts (the Newton decrement) is below cost_tolerance of the cost, or that
-// step is shorter than standard_error_tolerance standard errors of the estimate, or the cost is
-// zero to rounding, or lambda exceeds 1e16 (no direction lowers the cost: a minimum);
-// kMaxIterations after max_iterations passes; kDegenerate when J^T J is singular at the start (the
-// data cannot fix the model) or the damped system stays singular; kNotAnEllipsoid when the start's
-// or the solution's W is not positive definite.
+// Stopping rules (status, stop_reason), tested in this order in each iteration:
+//   the cost is zero to rounding (noise-free data)                       kConverged, kZeroCost;
+//   the decrease the Gauss-Newton step predicts (the Newton decrement) is below cost_tolerance of
+//   the cost                                                    kConverged, kPredictedDecrease;
+//   that step is shorter than standard_error_tolerance standard errors of the estimate
+//                                                          kConverged, kStandardErrorTolerance;
+//   the damped system stays singular up to lambda = 1e16            kDegenerate, kSingularSystem;
+//   |delta| <= step_tolerance (|theta| + step_tolerance)             kConverged, kStepTolerance;
+//   an accepted step lowers the cost by less than cost_tolerance of it  kConverged, kCostTolerance;
+//   rejected steps drive lambda past 1e16 (no direction lowers the cost: a minimum)
+//                                                                       kConverged, kNoDescent;
+//   max_iterations passes                                       kMaxIterations, kMaxIterations.
+// Before the loop: kDegenerate when J^T J is singular at the start (the data cannot fix the
+// model), kNotAnEllipsoid when the start's W is not positive definite (stop_reason kNotRun); after
+// it, kNotAnEllipsoid or kNonFinite when the solution's W is not positive definite or not finite
+// (stop_reason kept: the rule that ended the loop).
 #pragma once
 
 #include <algorithm>
@@ -123,10 +131,16 @@ template <typename Scalar>
 struct MlFitSummary {
   Calibration<Scalar> calibration;  ///< det(W) = 1, model as requested.
   FitStatus status = FitStatus::kTooFewSamples;
+  /// The rule that ended the Levenberg-Marquardt run that produced the result (see the stopping
+  /// rules above): with a robust loss the last usable round, with start_samples the pass over all
+  /// samples. kNotRun when no iteration ran (too few samples, a failed start).
+  StopReason stop_reason = StopReason::kNotRun;
+  /// Levenberg-Marquardt iterations, summed over the runs that led to the result (the
+  /// least-squares start and the robust rounds; with start_samples, the subset's too).
   int iterations = 0;
-  Scalar initial_cost = Scalar(0);  ///< 0.5 sum r_i^2 at the start, input units squared
-  Scalar final_cost = Scalar(0);    ///< sum rho(r_i) at the result, input units squared
-  std::size_t samples = 0;
+  Scalar initial_cost = Scalar(0);      ///< 0.5 sum r_i^2 at the start, input units squared
+  Scalar final_cost = Scalar(0);        ///< sum rho(r_i) at the result, input units squared
+  std::size_t samples = 0;              ///< samples given
   RobustLoss loss = RobustLoss::kNone;  ///< the loss used (kAuto resolves to kNone or kCauchy)
   Scalar loss_scale = Scalar(0);        ///< robust fits: sigma, input units
   /// Robust fits: samples with |geometric_residual| above this (input units) are rejected

@@ -20,11 +20,19 @@ namespace magcal::core {
 
 template <typename Scalar>
 struct ModelSelection {
+  /// The chosen model's calibration (best().calibration); the default calibration when !ok.
+  Calibration<Scalar> calibration;
+  /// The chosen fit's status when a model could be fitted (usable(status) == ok); otherwise the
+  /// status of the full model's failed fit, the largest model's reason.
+  FitStatus status = FitStatus::kTooFewSamples;
+  /// The chosen fit's stop_reason (best().stop_reason); the full fit's when none could be fitted.
+  StopReason stop_reason = StopReason::kNotRun;
   std::array<MlFitSummary<Scalar>, 3> fits;  ///< indexed by ModelKind: offset, diagonal, full
   std::array<double, 3> bic{};               ///< +inf for a model whose fit failed
-  ModelKind chosen = ModelKind::kFull;
+  ModelKind chosen = ModelKind::kFull;       ///< lowest BIC; meaningful only when ok
   bool ok = false;  ///< false when no model could be fitted (fits[..].status say why)
 
+  /// The chosen model's fit.
   const MlFitSummary<Scalar>& best() const { return fits[static_cast<int>(chosen)]; }
 };
 

@@ -7,8 +7,10 @@
 // solve; the seed prints a scalar division with the wrong sign). With fix_radius, R is held at the
 // given value and the step is 3x3. A step that does not lower the cost is halved (at most 30
 // times; when no halving lowers it the current point is a minimum to rounding and the fit stops as
-// converged). The iteration stops when the NORM of the step is below step_tolerance (in normalised
-// units, see normalization.hpp) or after max_iterations. Start: the linear (Kasa) sphere fit
+// converged, stop_reason kNoDescent). The iteration stops when the NORM of the step is below
+// step_tolerance (in normalised units, see normalization.hpp; kStepTolerance) or after
+// max_iterations (kMaxIterations); a singular step system ends it as kDegenerate
+// (kSingularSystem). Start: the linear (Kasa) sphere fit
 // |x|^2 = 2 c.x + (R^2 - |c|^2), which is exact on noise-free data.
 //
 // Model kind kOffset: W = I and F = R (with fix_radius, F = the given radius).
@@ -37,7 +39,10 @@ template <typename Scalar>
 struct SphereFitSummary {
   Calibration<Scalar> calibration;  ///< kOffset, W = I, F = R.
   FitStatus status = FitStatus::kTooFewSamples;
-  int iterations = 0;
+  /// The rule that ended the Gauss-Newton loop: kStepTolerance, kNoDescent (both with kConverged),
+  /// kMaxIterations, kSingularSystem (kDegenerate); kNotRun when the fit stopped before the loop.
+  StopReason stop_reason = StopReason::kNotRun;
+  int iterations = 0;  ///< Gauss-Newton steps solved (a singular system is not counted).
   Scalar initial_cost = Scalar(0);  ///< 0.5 sum r_i^2 at the start, input units squared.
   Scalar final_cost = Scalar(0);    ///< 0.5 sum r_i^2 at the result, input units squared.
   std::size_t samples = 0;
