@@ -5,43 +5,15 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "ml_parametrization.hpp"
+
 namespace magcal::core {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-using Vector9d = Eigen::Matrix<double, 9, 1>;
+using detail::Vector9d;
 using Matrix9d = Eigen::Matrix<double, 9, 9>;
-
-// The derivative of a^T W_u c over w, in ml_fit's order of the symmetric basis (the sym(a, c)
-// pattern of docs/model.md, section 7), written into slots 3.. of `out`.
-void sym_pattern(ModelKind model, const Eigen::Vector3d& a, const Eigen::Vector3d& c,
-                 Vector9d* out) {
-  switch (model) {
-    case ModelKind::kOffset:
-      (*out)(3) = a.dot(c);
-      return;
-    case ModelKind::kDiagonal:
-      for (int j = 0; j < 3; ++j) (*out)(3 + j) = a(j) * c(j);
-      return;
-    case ModelKind::kFull:
-      for (int j = 0; j < 3; ++j) (*out)(3 + j) = a(j) * c(j);
-      (*out)(6) = a(1) * c(2) + a(2) * c(1);  // w12
-      (*out)(7) = a(0) * c(2) + a(2) * c(0);  // w02
-      (*out)(8) = a(0) * c(1) + a(1) * c(0);  // w01
-      return;
-    case ModelKind::kOffset2d:  // not an ML model (circle_fit.hpp); no shape parameters
-      return;
-  }
-}
-
-// theta in units of F (b / F, w F) to theta in input units: delta theta' = D delta theta with
-// D = diag(1 / F for b, F for w).
-Vector9d unit_scale(int parameters, double field) {
-  Vector9d d = Vector9d::Zero();
-  for (int k = 0; k < parameters; ++k) d(k) = k < 3 ? 1.0 / field : field;
-  return d;
-}
 
 }  // namespace
 
@@ -75,12 +47,11 @@ void FisherAccumulator<Scalar>::reset() {
 
 template <typename Scalar>
 void FisherAccumulator<Scalar>::add(const Eigen::Vector3d& d) {
-  // In units of F: x - b = W^-1 d, W_u = W, u = d, grad_x g = W d.
+  // In units of F: x - b = W^-1 d, W_u = W, u = d, grad_x g = W d; grad_theta g is the gradient
+  // of u^T W_u (x - b) with u = d held (ml_parametrization.hpp).
   const Eigen::Vector3d v = w_.llt().solve(d);
   const Eigen::Vector3d grad_x = w_ * d;
-  Vector9d grad = Vector9d::Zero();
-  grad.head<3>() = -grad_x;
-  sym_pattern(model_, d, v, &grad);
+  const Vector9d grad = detail::linear_form_gradient(model_, w_, d, v);
   const double weight = 1.0 / (sigma_ * sigma_ * grad_x.squaredNorm());
   info_.noalias() += weight * grad * grad.transpose();
   ++n_;
@@ -156,11 +127,10 @@ CramerRaoBound<Scalar> FisherAccumulator<Scalar>::result() const {
   }
   Matrix9d cov = scale.asDiagonal() * eig.eigenvectors() * ev.cwiseInverse().asDiagonal() *
                  eig.eigenvectors().transpose() * scale.asDiagonal();
-  // Back to input units: cov = D^-1 cov' D^-1 with D = diag(1/F, F).
-  // The padding slots (p on) become zero rows and columns.
-  Vector9d d_inv = Vector9d::Zero();
-  for (int k = 0; k < p; ++k) d_inv(k) = k < 3 ? field_ : 1.0 / field_;
-  cov = d_inv.asDiagonal() * cov * d_inv.asDiagonal();
+  // Back to input units: cov = D(F) cov' D(F), D(F) = diag(F for b, 1 / F for w)
+  // (ml_parametrization.hpp). The padding slots (p on) become zero rows and columns.
+  const Vector9d d = detail::unit_scale(p, field_);
+  cov = d.asDiagonal() * cov * d.asDiagonal();
   r.covariance = cov.cast<Scalar>();
   r.hard_iron_covariance = cov.topLeftCorner<3, 3>().cast<Scalar>();
   r.hard_iron_rms = static_cast<Scalar>(std::sqrt(cov.topLeftCorner<3, 3>().trace()));
@@ -193,11 +163,10 @@ Eigen::Matrix<Scalar, 9, 1> heading_gradient(const Calibration<Scalar>& truth, M
                           std::sin(dip));
   const Eigen::Vector3d a = -Eigen::Vector3d(std::sin(psi), std::cos(psi), 0.0) / std::cos(dip);
   const Eigen::Vector3d v = w.llt().solve(m);
-  Vector9d c = Vector9d::Zero();
-  c.head<3>() = -(w * a);
-  sym_pattern(model, a, v, &c);
-  // c^T delta theta' = c^T D delta theta: the gradient in input units is D c.
-  c = unit_scale(ml_parameter_count(model), field).cwiseProduct(c);
+  // The gradient of a^T W_u (x - b) (ml_parametrization.hpp), in units of F; in input units
+  // (theta = D(F) theta') it is D(F)^-1 c.
+  Vector9d c = detail::linear_form_gradient(model, w, a, v);
+  c = detail::inverse_unit_scale(ml_parameter_count(model), field).cwiseProduct(c);
   return c.cast<Scalar>();
 }
 

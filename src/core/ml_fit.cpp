@@ -12,38 +12,13 @@
 #include "magcal/core/normalization.hpp"
 #include "magcal/core/robust_scale.hpp"
 #include "magcal/core/sphere_fit.hpp"
+#include "ml_parametrization.hpp"
 
 namespace magcal::core {
 namespace {
 
-// Shape parameters: kOffset [s]; kDiagonal [w00 w11 w22]; kFull [w00 w11 w22 w12 w02 w01].
-template <int K>
-Eigen::Matrix3d shape_matrix(const Eigen::Matrix<double, K, 1>& w) {
-  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
-  if constexpr (K == 1) {
-    m.diagonal().setConstant(w(0));
-  } else {
-    m.diagonal() = w.template head<3>();
-    if constexpr (K == 6) {
-      m(1, 2) = m(2, 1) = w(3);
-      m(0, 2) = m(2, 0) = w(4);
-      m(0, 1) = m(1, 0) = w(5);
-    }
-  }
-  return m;
-}
-
-template <int K>
-Eigen::Matrix<double, K, 1> shape_params(const Eigen::Matrix3d& m) {
-  Eigen::Matrix<double, K, 1> w;
-  if constexpr (K == 1) {
-    w(0) = std::cbrt(m.determinant());
-  } else {
-    w.template head<3>() = m.diagonal();
-    if constexpr (K == 6) w.template tail<3>() << m(1, 2), m(0, 2), m(0, 1);
-  }
-  return w;
-}
+using detail::shape_matrix;
+using detail::shape_params;
 
 template <int K>
 struct Evaluation {
@@ -82,29 +57,11 @@ struct Loss {
   }
 };
 
-// The derivative pattern of a scalar a^T E c over the symmetric basis matrices E of the shape
-// parameters: a_j c_j for a diagonal entry, a_j c_k + a_k c_j for an off-diagonal one; for the
-// offset model (W_u = k I) it is a . c.
-template <int K>
-Eigen::Matrix<double, K, 1> sym_pattern(const Eigen::Vector3d& a, const Eigen::Vector3d& c) {
-  Eigen::Matrix<double, K, 1> out;
-  if constexpr (K == 1) {
-    out(0) = a.dot(c);
-  } else {
-    out.template head<3>() = a.cwiseProduct(c);
-    if constexpr (K == 6) {
-      out(3) = a(1) * c(2) + a(2) * c(1);
-      out(4) = a(0) * c(2) + a(2) * c(0);
-      out(5) = a(0) * c(1) + a(1) * c(0);
-    }
-  }
-  return out;
-}
-
 // One pass: cost, J^T J and J^T r at theta = [b, w], normalised units.
 //
 // The unknowns are b and an unnormalised symmetric W_u with |W_u (x - b)| = 1 on the fitted
-// ellipsoid (W = W_u / det(W_u)^(1/3), F = 1 / det(W_u)^(1/3) afterwards). The residual is the
+// ellipsoid (W = W_u / det(W_u)^(1/3), F = 1 / det(W_u)^(1/3) afterwards): the parametrisation
+// of ml_parametrization.hpp, where w, sym(a, c) and d|y| / d theta are derived. The residual is the
 // first-order Euclidean distance of the sample from that ellipsoid, in the input's space:
 //     r = (|y| - 1) / g,   y = W_u v,  v = x - b,  u = y / |y|,  g = |W_u u|
 // (|W (x - b)| - F divided by the norm of its gradient in x). Dividing by g is what makes this the
@@ -137,23 +94,9 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
   Arr jr[N];  // the block's Jacobian rows, times sqrt(weight)
   Arr rb;     // sqrt(weight) r
   const bool weighted = loss.kind != RobustLoss::kNone;
+  // sym_j(a, c) over the block (ml_parametrization.hpp).
   const auto sym = [](const Arr* a, const Arr* c, int k) -> Arr {
-    if constexpr (K == 1) {
-      return a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
-    } else {
-      switch (k) {
-        case 0:
-        case 1:
-        case 2:
-          return a[k] * c[k];
-        case 3:
-          return a[1] * c[2] + a[2] * c[1];
-        case 4:
-          return a[0] * c[2] + a[2] * c[0];
-        default:
-          return a[0] * c[1] + a[1] * c[0];
-      }
-    }
+    return detail::sym_entry<K, Arr>(a, c, k);
   };
   const auto times_w = [&w](const Arr* a, Arr* out) {
     for (int i = 0; i < 3; ++i) out[i] = w(i, 0) * a[0] + w(i, 1) * a[1] + w(i, 2) * a[2];
@@ -534,27 +477,15 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   u.parameters = N;
   u.model = model;
   if (!u.valid) return s;
-  Eigen::Matrix<double, N, 1> d;
-  d.template head<3>().setConstant(nscale);
-  d.template tail<K>().setConstant(1.0 / nscale);
+  // theta in input units = D(s) theta_n (ml_parametrization.hpp).
+  const Eigen::Matrix<double, N, 1> d = detail::unit_scale(N, nscale).template head<N>();
   const MatN cov = sigma_n * sigma_n * d.asDiagonal() * inv * d.asDiagonal();
   u.covariance.setZero();
   u.covariance.template topLeftCorner<N, N>() = cov.template cast<Scalar>();
   u.hard_iron_covariance = cov.template topLeftCorner<3, 3>().template cast<Scalar>();
   u.hard_iron_sigma = cov.diagonal().template head<3>().cwiseSqrt().template cast<Scalar>();
-  // W = W_u / det(W_u)^(1/3): dW = (E_j - W_u tr(W_u^-1 E_j) / 3) / det^(1/3) for the basis
-  // matrix E_j of shape parameter j (the scale of W_u drops out, so units do not matter here).
-  const double det = w.determinant();
-  const double cbrt_det = std::cbrt(det);
-  const Eigen::Matrix3d w_inv = w.inverse();
-  Eigen::Matrix<double, 9, K> g;
-  for (int j = 0; j < K; ++j) {
-    Eigen::Matrix<double, K, 1> e = Eigen::Matrix<double, K, 1>::Zero();
-    e(j) = 1;
-    const Eigen::Matrix3d ej = shape_matrix<K>(e);
-    const Eigen::Matrix3d dw = (ej - w * ((w_inv * ej).trace() / 3.0)) / cbrt_det;
-    g.col(j) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(dw.data());
-  }
+  // W = W_u / det(W_u)^(1/3): its derivative over w (ml_parametrization.hpp).
+  const Eigen::Matrix<double, 9, K> g = detail::unit_determinant_jacobian<K>(w);
   const Eigen::Matrix<double, K, K> cov_w_n =
       sigma_n * sigma_n * inv.template bottomRightCorner<K, K>();
   const Eigen::Matrix<double, 9, 1> var_w = (g * cov_w_n * g.transpose()).diagonal();
@@ -611,11 +542,14 @@ MlFitSummary<Scalar> refine_ml(std::span<const Vector3<Scalar>> samples,
   const Calibration<Scalar> initial_n = n.to_normalized(initial);
   switch (options.model) {
     case ModelKind::kOffset:
-      return levenberg_marquardt<Scalar, 1>(samples, n, initial_n, options, options.model);
+      return levenberg_marquardt<Scalar, detail::shape_count(ModelKind::kOffset)>(
+          samples, n, initial_n, options, options.model);
     case ModelKind::kDiagonal:
-      return levenberg_marquardt<Scalar, 3>(samples, n, initial_n, options, options.model);
+      return levenberg_marquardt<Scalar, detail::shape_count(ModelKind::kDiagonal)>(
+          samples, n, initial_n, options, options.model);
     case ModelKind::kFull:
-      return levenberg_marquardt<Scalar, 6>(samples, n, initial_n, options, options.model);
+      return levenberg_marquardt<Scalar, detail::shape_count(ModelKind::kFull)>(
+          samples, n, initial_n, options, options.model);
     case ModelKind::kOffset2d:  // planar data: circle_fit.hpp, not this fit
       s.status = FitStatus::kDegenerate;
       return s;

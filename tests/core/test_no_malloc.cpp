@@ -13,6 +13,7 @@
 #include "magcal/core/geometry.hpp"
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
+#include "magcal/core/model_selection.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/core/sphere_fit.hpp"
 
@@ -70,6 +71,20 @@ void run_all() {
   EXPECT_EQ(magcal::core::classify_geometry(g, 0.01), magcal::core::GeometryKind::kVolume);
   const auto circle = magcal::core::fit_circle<Scalar>(span);
   EXPECT_NE(circle.status, magcal::core::FitStatus::kNonFinite);
+  // The model selection (three ML fits) and the Cramer-Rao bound with its heading propagation,
+  // which share the ML parametrisation (src/core/ml_parametrization.hpp).
+  const auto sel = magcal::core::fit_ml_auto<Scalar>(span);
+  EXPECT_TRUE(sel.ok);
+  EXPECT_TRUE(magcal::core::usable(sel.status));
+  for (auto model : {magcal::core::ModelKind::kOffset, magcal::core::ModelKind::kDiagonal,
+                     magcal::core::ModelKind::kFull}) {
+    magcal::core::FisherAccumulator<Scalar> fisher(ml.calibration, model, Scalar(0.1));
+    for (const auto& p : pts) fisher.update_raw(p);
+    const auto bound = fisher.result();
+    EXPECT_EQ(bound.status, magcal::core::FitStatus::kConverged);
+    EXPECT_GT(magcal::core::heading_rms_bound_deg<Scalar>(bound, ml.calibration, Scalar(60), 36),
+              Scalar(0));
+  }
 }
 
 TEST(CoreNoMalloc, DoubleStreamingAndBatch) {

@@ -7,9 +7,10 @@
 // with d_i the unknown unit direction of the field in the body frame of sample i (a nuisance
 // parameter, two degrees of freedom per sample). The parameters are those of ml_fit: theta = [b,
 // w] with W_u = W / F symmetric and |W_u (x - b)| = 1 on the ellipsoid; w is (k) for kOffset
-// (W_u = k I), (w00 w11 w22) for kDiagonal and (w00 w11 w22 w12 w02 w01) for kFull. Eliminating
-// each sample's direction from its Fisher information (a Schur complement: only the part of the
-// parameters' effect normal to the ellipsoid is seen) leaves
+// (W_u = k I), (w00 w11 w22) for kDiagonal and (w00 w11 w22 w12 w02 w01) for kFull (one definition
+// for both: src/core/ml_parametrization.hpp). Eliminating each sample's direction from its Fisher
+// information (a Schur complement: only the part of the parameters' effect normal to the ellipsoid
+// is seen) leaves
 //
 //     I(theta) = sum_i grad_theta g_i grad_theta g_i^T / (sigma^2 |grad_x g_i|^2),
 //     g(x, theta) = |W_u (x - b)| - 1,   grad_x g = W_u u,   u = W_u (x - b) / |W_u (x - b)|

@@ -15,7 +15,8 @@
 //
 // Internally the samples are normalised (normalization.hpp) and the unknowns are b and an
 // unnormalised symmetric W_u with |W_u (x - b)| = 1 on the ellipsoid (then W = W_u / det^(1/3),
-// F = 1 / det^(1/3)). The analytic Jacobian is written out in ml_fit.cpp (evaluate()).
+// F = 1 / det^(1/3)), as in crb.hpp. The analytic Jacobian is written out in ml_fit.cpp
+// (accumulate(); the parametrisation it shares with crb.cpp in src/core/ml_parametrization.hpp).
 // Each iteration is one pass over the samples accumulating J^T J (at most 9x9), J^T r and the cost:
 // O(N) time, O(1) memory; no N x 9 Jacobian is ever stored. The damped step solves
 // (J^T J + lambda diag(J^T J)) delta = -J^T r; lambda is divided by 10 after an accepted step and
