@@ -83,11 +83,15 @@ TEST(Alignment, RefusesTooLittleVariety) {
     m.push_back(r.transpose() * Eigen::Vector3d(20, 0, 45));
     f.push_back(Eigen::Vector3d(0, 0, -9.81));
   }
-  EXPECT_EQ(magcal::core::fit_alignment(m, f).status, magcal::core::FitStatus::kDegenerate);
-  EXPECT_EQ(magcal::core::fit_alignment(std::span<const Eigen::Vector3d>(m).first(5),
-                                        std::span<const Eigen::Vector3d>(f).first(5))
-                .status,
-            magcal::core::FitStatus::kTooFewSamples);
+  const auto flat = magcal::core::fit_alignment(m, f);
+  EXPECT_EQ(flat.status, magcal::core::FitStatus::kDegenerate);
+  // Refused in the loop: the normal equations of the first step are singular.
+  EXPECT_EQ(flat.stop_reason, magcal::core::StopReason::kSingularSystem);
+  EXPECT_EQ(flat.iterations, 0);
+  const auto few = magcal::core::fit_alignment(std::span<const Eigen::Vector3d>(m).first(5),
+                                               std::span<const Eigen::Vector3d>(f).first(5));
+  EXPECT_EQ(few.status, magcal::core::FitStatus::kTooFewSamples);
+  EXPECT_EQ(few.stop_reason, magcal::core::StopReason::kNotRun);  // refused before the loop
 }
 
 TEST(Alignment, StopReasons) {
@@ -108,21 +112,6 @@ TEST(Alignment, StopReasons) {
   EXPECT_EQ(r1.status, FitStatus::kMaxIterations);
   EXPECT_EQ(r1.stop_reason, StopReason::kMaxIterations);
   EXPECT_EQ(r1.iterations, 1);
-  // A flat turn: the normal equations of the first step are singular.
-  std::vector<Eigen::Vector3d> m, f;
-  for (int i = 0; i < 100; ++i) {
-    const double yaw = 2 * M_PI * i / 100;
-    const Eigen::Matrix3d rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    m.push_back(rz.transpose() * Eigen::Vector3d(20, 0, 45));
-    f.push_back(Eigen::Vector3d(0, 0, -9.81));
-  }
-  const auto flat = magcal::core::fit_alignment(m, f);
-  EXPECT_EQ(flat.status, FitStatus::kDegenerate);
-  EXPECT_EQ(flat.stop_reason, StopReason::kSingularSystem);
-  EXPECT_EQ(flat.iterations, 0);
-  const auto few = magcal::core::fit_alignment(std::span<const Eigen::Vector3d>(m).first(5),
-                                               std::span<const Eigen::Vector3d>(f).first(5));
-  EXPECT_EQ(few.stop_reason, StopReason::kNotRun);
 }
 
 }  // namespace
