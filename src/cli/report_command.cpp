@@ -114,36 +114,36 @@ std::vector<double> headings(const io::CalibrationRecord& rec, const LoadedSampl
   return out;
 }
 
-int run_report(ReportArgs a) {
-  const auto fail = [](const std::string& message, int code) {
-    fmt::print(stderr, "magcal report: error: {}\n", message);
-    return code;
-  };
-  io::ReaderOptions ro;
-  try {
-    ro = a.in.reader_options();
-  } catch (const std::invalid_argument& e) {
-    return fail(e.what(), kExitUsage);
-  }
+// A failure with its exit code, thrown by the steps of run_report and printed there.
+struct ReportFailure {
+  std::string message;
+  int code;
+};
 
-  std::optional<io::CalibrationRecord> given, second;
+// The calibrations given on the command line (-c, --compare-calibration), and the frame of -c.
+void load_given(const ReportArgs& a, io::ReaderOptions* ro,
+                std::optional<io::CalibrationRecord>* given,
+                std::optional<io::CalibrationRecord>* second) {
   try {
-    if (!a.calibration.empty()) given = io::load_calibration(a.calibration);
-    if (!a.compare_calibration.empty()) second = io::load_calibration(a.compare_calibration);
+    if (!a.calibration.empty()) *given = io::load_calibration(a.calibration);
+    if (!a.compare_calibration.empty()) *second = io::load_calibration(a.compare_calibration);
   } catch (const std::runtime_error& e) {
-    return fail(e.what(), kExitInput);
+    throw ReportFailure{e.what(), kExitInput};
   }
   // A calibration fitted with --axes applies in that frame: repeat its remap, as apply does.
-  if (given && a.in.axes.empty() && given->extra.contains("input") &&
-      given->extra["input"].contains("axes")) {
+  if (*given && a.in.axes.empty() && (*given)->extra.contains("input") &&
+      (*given)->extra["input"].contains("axes")) {
     try {
-      ro.axes = io::AxisRemap::parse(given->extra["input"]["axes"].get<std::string>());
+      ro->axes = io::AxisRemap::parse((*given)->extra["input"]["axes"].get<std::string>());
     } catch (const std::exception& e) {
-      return fail(fmt::format("{}: \"input\".\"axes\": {}", a.calibration, e.what()), kExitInput);
+      throw ReportFailure{fmt::format("{}: \"input\".\"axes\": {}", a.calibration, e.what()),
+                          kExitInput};
     }
   }
+}
 
-  // Extra columns read with the rows: 0 the time, 1 the truth heading.
+// Every row, with the time (extra column 0) and the truth heading (1) read with it.
+LoadedSamples read_samples(const ReportArgs& a, const io::ReaderOptions& ro) {
   const auto names = [](const std::string& given, std::vector<std::string> defaults) {
     return given.empty() ? defaults : std::vector<std::string>{given};
   };
@@ -153,14 +153,99 @@ int run_report(ReportArgs a) {
   extra[0].label = "time";
   extra[1].names = names(a.truth_column, {"heading_deg"});
   extra[1].label = "truth heading";
-  LoadedSamples s;
   try {
-    s = load_samples(a.in.file, ro, std::move(extra));
+    return load_samples(a.in.file, ro, std::move(extra));
   } catch (const io::InputError& e) {
-    return fail(input_error_message(e), kExitInput);
+    throw ReportFailure{input_error_message(e), kExitInput};
   } catch (const std::invalid_argument& e) {
-    return fail(e.what(), kExitUsage);
+    throw ReportFailure{e.what(), kExitUsage};
   }
+}
+
+// Without -c: the pipeline's record of the samples, its notes, and the samples it rejected.
+io::CalibrationRecord fitted_record(const ReportArgs& a, const LoadedSamples& s,
+                                    const io::ReaderOptions& ro, std::vector<std::string>* notes,
+                                    std::optional<std::vector<bool>>* rejected) {
+  const std::string display = a.in.display_name();
+  pipeline::CalibrateOptions o;
+  o.fit = a.fit.options();
+  o.dip_deg = a.dip_deg;
+  pipeline::Outcome out;
+  try {
+    out = pipeline::calibrate(s.mag, o);
+  } catch (const pipeline::OptionsError& e) {
+    throw ReportFailure{flag_message(e), kExitUsage};
+  }
+  if (!out.accepted())
+    throw ReportFailure{fmt::format("refused ({}): {}: {}", pipeline::to_string(out.refusal.kind),
+                                    display, refusal_message(out.refusal)),
+                        kExitRefused};
+  if (!out.warning.empty()) notes->push_back(fmt::format("Warning: {}: {}.", display, out.warning));
+  if (!out.outliers.rejected.empty()) *rejected = out.outliers.rejected;
+  if (!out.run.note.empty()) notes->push_back(fmt::format("Model: {}.", out.run.note));
+  notes->push_back(
+      fmt::format("Fitted here with --method {} (no --calibration given).", a.fit.method));
+  return pipeline::make_record(out, {display, s.info.mag_column_names, ro.axes});
+}
+
+// The time axis: the time column, from its first value (kept in *time, which `in` points at).
+void add_time(const ReportArgs& a, LoadedSamples* s, std::vector<double>* time,
+              io::ReportInput* in) {
+  const io::ExtraColumnInfo& col = s->info.extra_columns[0];
+  if (!a.time_column.empty() && !col.column)
+    throw ReportFailure{fmt::format("{}: --time-column: no column named '{}' in the header",
+                                    a.in.display_name(), a.time_column),
+                        kExitUsage};
+  if (!col.column) return;
+  std::vector<double>& t = s->extra[0];
+  const auto first = std::find_if(t.begin(), t.end(), [](double v) { return std::isfinite(v); });
+  if (first == t.end()) return;
+  const double t0 = *first;
+  for (double& v : t) v -= t0;
+  *time = std::move(t);
+  in->time = *time;
+  in->time_label = fmt::format("{} - first value (column '{}')", col.name, col.name);
+}
+
+// Heading, with a second calibration's or the truth column's as the reference.
+void add_heading(const ReportArgs& a, LoadedSamples* s, const io::CalibrationRecord& rec,
+                 const std::optional<io::CalibrationRecord>& second, io::ReportInput* in) {
+  std::optional<std::vector<double>> truth;
+  const io::ExtraColumnInfo& truth_col = s->info.extra_columns[1];
+  if (!a.truth_column.empty() && !truth_col.column)
+    throw ReportFailure{fmt::format("{}: --truth-column: no column named '{}' in the header",
+                                    a.in.display_name(), a.truth_column),
+                        kExitUsage};
+  if (truth_col.column && !second) truth = std::move(s->extra[1]);
+  if (s->accel.empty() && !second && !truth) return;
+  io::HeadingSeries hs;
+  hs.heading_deg = headings(rec, *s);
+  hs.label = s->accel.empty() ? "level heading" : "heading";
+  if (second) {
+    hs.reference_deg = headings(*second, *s);
+    hs.reference_label = fmt::format("with {}", a.compare_calibration);
+  } else if (truth) {
+    hs.reference_deg = std::move(truth);
+    hs.reference_label = fmt::format("truth ({})", truth_col.name);
+  }
+  if (s->accel.empty())
+    in->notes.push_back(
+        "No accelerometer columns: the heading is the level formula (the device assumed flat).");
+  else
+    in->notes.push_back(
+        "Heading: tilt-compensated, NED body frame (x forward, y right, z down), magnetic north, "
+        "as 'magcal heading' computes it by default; unreliable samples (|pitch| > 80 deg) "
+        "are left out.");
+  in->heading = std::move(hs);
+}
+
+// The page's input: the record (given or fitted), its quality block and rejected samples, time,
+// heading; then the page.
+void write_page(const ReportArgs& a, const io::ReaderOptions& ro) {
+  std::optional<io::CalibrationRecord> given, second;
+  io::ReaderOptions reader = ro;
+  load_given(a, &reader, &given, &second);
+  LoadedSamples s = read_samples(a, reader);
   const std::string display = a.in.display_name();
   std::vector<std::string> notes;
   notes.push_back(fmt::format(
@@ -169,36 +254,11 @@ int run_report(ReportArgs a) {
       s.info.bad_rows_skipped ? fmt::format("; {} unreadable rows skipped, the first at line {}",
                                             s.info.bad_rows_skipped, s.info.first_bad_line)
                               : ""));
-
-  io::CalibrationRecord rec;
   std::optional<std::vector<bool>> fitted_rejected;  // from the robust fit made here
-  if (given) {
-    rec = *given;
-    notes.push_back(fmt::format("Calibration from {}.", a.calibration));
-  } else {
-    pipeline::CalibrateOptions o;
-    o.fit = a.fit.options();
-    o.dip_deg = a.dip_deg;
-    pipeline::Outcome out;
-    try {
-      out = pipeline::calibrate(s.mag, o);
-    } catch (const pipeline::OptionsError& e) {
-      return fail(flag_message(e), kExitUsage);
-    }
-    if (!out.accepted())
-      return fail(fmt::format("refused ({}): {}: {}", pipeline::to_string(out.refusal.kind),
-                              display, refusal_message(out.refusal)),
-                  kExitRefused);
-    if (!out.warning.empty())
-      notes.push_back(fmt::format("Warning: {}: {}.", display, out.warning));
-    rec = pipeline::make_record(out, {display, s.info.mag_column_names, ro.axes});
-    if (!out.outliers.rejected.empty()) fitted_rejected = out.outliers.rejected;
-    if (!out.run.note.empty()) notes.push_back(fmt::format("Model: {}.", out.run.note));
-    notes.push_back(
-        fmt::format("Fitted here with --method {} (no --calibration given).", a.fit.method));
-  }
+  io::CalibrationRecord rec =
+      given ? *given : fitted_record(a, s, reader, &notes, &fitted_rejected);
+  if (given) notes.push_back(fmt::format("Calibration from {}.", a.calibration));
   if (!a.units.empty()) rec.units = a.units;
-
   io::ReportInput in = pipeline::report_input(rec, s.mag, display);
   if (in.coverage) rec.quality.coverage_percent = in.coverage->percent();
   if (given) {
@@ -210,66 +270,27 @@ int run_report(ReportArgs a) {
   in.notes = notes;
   if (in.quality) in.rejected = rejected_flags(*in.quality, s.lines);
   if (fitted_rejected) in.rejected = fitted_rejected;
-
-  // Time: a named column, shown from its first value.
   std::vector<double> time;
-  const io::ExtraColumnInfo& time_col = s.info.extra_columns[0];
-  if (!a.time_column.empty() && !time_col.column)
-    return fail(fmt::format("{}: --time-column: no column named '{}' in the header", display,
-                            a.time_column),
-                kExitUsage);
-  if (time_col.column) {
-    std::vector<double>& t = s.extra[0];
-    const auto first = std::find_if(t.begin(), t.end(), [](double v) { return std::isfinite(v); });
-    if (first != t.end()) {
-      const double t0 = *first;
-      for (double& v : t) v -= t0;
-      time = std::move(t);
-      in.time = time;
-      in.time_label = fmt::format("{} - first value (column '{}')", time_col.name, time_col.name);
-    }
-  }
-
-  // Heading, with a second calibration's or the truth column's as the reference.
-  std::optional<std::vector<double>> truth;
-  std::string truth_name;
-  const io::ExtraColumnInfo& truth_col = s.info.extra_columns[1];
-  if (!a.truth_column.empty() && !truth_col.column)
-    return fail(fmt::format("{}: --truth-column: no column named '{}' in the header", display,
-                            a.truth_column),
-                kExitUsage);
-  if (truth_col.column && !second) {
-    truth = std::move(s.extra[1]);
-    truth_name = fmt::format("truth ({})", truth_col.name);
-  }
-  if (!s.accel.empty() || second || truth) {
-    io::HeadingSeries hs;
-    hs.heading_deg = headings(rec, s);
-    hs.label = s.accel.empty() ? "level heading" : "heading";
-    if (second) {
-      hs.reference_deg = headings(*second, s);
-      hs.reference_label = fmt::format("with {}", a.compare_calibration);
-    } else if (truth) {
-      hs.reference_deg = std::move(truth);
-      hs.reference_label = truth_name;
-    }
-    if (s.accel.empty())
-      in.notes.push_back(
-          "No accelerometer columns: the heading is the level formula (the device assumed flat).");
-    else
-      in.notes.push_back(
-          "Heading: tilt-compensated, NED body frame (x forward, y right, z down), magnetic north, "
-          "as 'magcal heading' computes it by default; unreliable samples (|pitch| > 80 deg) "
-          "are left out.");
-    in.heading = std::move(hs);
-  }
-
+  add_time(a, &s, &time, &in);
+  add_heading(a, &s, rec, second, &in);
   try {
     io::write_report(a.output, in);
   } catch (const std::invalid_argument& e) {
-    return fail(e.what(), kExitRefused);
+    throw ReportFailure{e.what(), kExitRefused};
   } catch (const std::runtime_error& e) {
-    return fail(e.what(), kExitOutput);
+    throw ReportFailure{e.what(), kExitOutput};
+  }
+}
+
+int run_report(const ReportArgs& a) {
+  try {
+    write_page(a, a.in.reader_options());
+  } catch (const std::invalid_argument& e) {  // a malformed input option
+    fmt::print(stderr, "magcal report: error: {}\n", e.what());
+    return kExitUsage;
+  } catch (const ReportFailure& f) {
+    fmt::print(stderr, "magcal report: error: {}\n", f.message);
+    return f.code;
   }
   if (!a.quiet) fmt::print(stderr, "magcal report: written to {}\n", a.output);
   return kExitOk;

@@ -23,6 +23,7 @@ void take_ml(const core::MlFitSummary<double>& r, MethodRun* run) {
   run->calibration = r.calibration;
   run->status = r.status;
   run->iterations = r.iterations;
+  run->stop_reason = r.stop_reason;
   run->loss = r.loss;
   run->loss_scale = r.loss_scale;
   run->rejection_threshold = r.rejection_threshold;
@@ -35,8 +36,9 @@ MethodRun run_circle(std::span<const Eigen::Vector3d> samples) {
   const auto c = core::fit_circle<double>(samples);
   run.status = c.status;
   run.iterations = c.iterations;
+  run.stop_reason = c.stop_reason;
   if (core::usable(c.status)) {
-    run.calibration = c.as_calibration();
+    run.calibration = c.calibration;
     run.circle = c;
     run.note =
         "offset-2d: circle fit in the rotation plane; valid for heading only while the device "
@@ -124,6 +126,7 @@ MethodRun run_sphere(std::span<const Eigen::Vector3d> samples, const FitOptions&
   run.calibration = r.calibration;
   run.status = r.status;
   run.iterations = r.iterations;
+  run.stop_reason = r.stop_reason;
   return run;
 }
 

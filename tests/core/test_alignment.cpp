@@ -86,11 +86,35 @@ TEST(Alignment, RefusesTooLittleVariety) {
     m.push_back(r.transpose() * Eigen::Vector3d(20, 0, 45));
     f.push_back(Eigen::Vector3d(0, 0, -9.81));
   }
-  EXPECT_EQ(magcal::core::fit_alignment(m, f).status, magcal::core::FitStatus::kDegenerate);
-  EXPECT_EQ(magcal::core::fit_alignment(std::span<const Eigen::Vector3d>(m).first(5),
-                                        std::span<const Eigen::Vector3d>(f).first(5))
-                .status,
-            magcal::core::FitStatus::kTooFewSamples);
+  const auto flat = magcal::core::fit_alignment(m, f);
+  EXPECT_EQ(flat.status, magcal::core::FitStatus::kDegenerate);
+  // Refused in the loop: the normal equations of the first step are singular.
+  EXPECT_EQ(flat.stop_reason, magcal::core::StopReason::kSingularSystem);
+  EXPECT_EQ(flat.iterations, 0);
+  const auto few = magcal::core::fit_alignment(std::span<const Eigen::Vector3d>(m).first(5),
+                                               std::span<const Eigen::Vector3d>(f).first(5));
+  EXPECT_EQ(few.status, magcal::core::FitStatus::kTooFewSamples);
+  EXPECT_EQ(few.stop_reason, magcal::core::StopReason::kNotRun);  // refused before the loop
+}
+
+TEST(Alignment, StopReasons) {
+  using magcal::core::FitStatus;
+  using magcal::core::StopReason;
+  // The step rule is the loop's only convergence test: a fit that converges stops by it.
+  const Eigen::Matrix3d truth =
+      Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(1, -1, 2).normalized())
+          .toRotationMatrix();
+  const Data d = tumble(truth, 55.0, 0.003, 1000, 4);
+  const auto r = magcal::core::fit_alignment(d.m, d.f);
+  ASSERT_EQ(r.status, FitStatus::kConverged);
+  EXPECT_EQ(r.stop_reason, StopReason::kStepTolerance);
+  EXPECT_GE(r.iterations, 2);  // 2 degrees off the axis-aligned start: at least one real step
+  magcal::core::AlignmentOptions one;
+  one.max_iterations = 1;
+  const auto r1 = magcal::core::fit_alignment(d.m, d.f, one);
+  EXPECT_EQ(r1.status, FitStatus::kMaxIterations);
+  EXPECT_EQ(r1.stop_reason, StopReason::kMaxIterations);
+  EXPECT_EQ(r1.iterations, 1);
 }
 
 }  // namespace

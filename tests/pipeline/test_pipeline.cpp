@@ -246,6 +246,15 @@ TEST(Pipeline, RecordCarriesTheOutcomesFigures) {
   EXPECT_EQ(rec.quality.extra["verdict"]["rating"], "good");
   EXPECT_EQ(rec.extra["input"]["file"], "sim.csv");
   EXPECT_EQ(rec.extra["model_selection"]["chosen"], "full");
+  // The rule that ended the ml iteration is in the JSON; a non-iterative method has none.
+  ASSERT_TRUE(out.run.stop_reason);
+  EXPECT_NE(*out.run.stop_reason, magcal::core::StopReason::kMaxIterations);
+  EXPECT_EQ(rec.quality.extra["stop_reason"], magcal::core::to_string(*out.run.stop_reason));
+  CalibrateOptions minmax;
+  minmax.fit.method = Method::kMinMax;
+  const Outcome m = magcal::pipeline::calibrate(samples, minmax);
+  EXPECT_FALSE(m.run.stop_reason);
+  EXPECT_FALSE(magcal::pipeline::make_record(m, {}).quality.extra.contains("stop_reason"));
   EXPECT_DOUBLE_EQ(rec.quality.extra["uncertainty"]["heading_sigma_deg"].get<double>(),
                    *out.heading_sigma_deg);
 }

@@ -14,7 +14,8 @@
 //       "quality": {"samples": N, "rms_residual": r, "rms_residual_percent": p,
 //                   "residual_std": s, "residual_std_percent": sp, "residual_max": mx,
 //                   "iterations": k, "status": "converged", "coverage_percent": c,
-//                   "geometry": {..}, "outliers": {..}, "uncertainty": {..},
+//                   "geometry": {..}, "stop_reason": "step_tolerance", "outliers": {..},
+//                   "uncertainty": {..},
 //                   "verdict": {"rating": "good", "reasons": [..]}},   // docs/quality.md
 //       ...                                   // any further keys (CalibrationRecord::extra)
 //     }

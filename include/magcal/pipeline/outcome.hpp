@@ -31,6 +31,9 @@ struct MethodRun {
   core::Calibration<double> calibration;
   core::FitStatus status = core::FitStatus::kTooFewSamples;
   int iterations = 0;
+  /// The rule that ended the iteration (sphere-newton, ml, offset-2d); empty for the methods that
+  /// do not iterate. In the JSON as quality.stop_reason.
+  std::optional<core::StopReason> stop_reason;
   double fitted_field_strength = 0;  ///< F before any rescaling to FitOptions::field_strength
   std::string note;                  ///< e.g. why `auto` chose its model, or the Li-Griffiths step
   /// ml auto: the criterion of each model (offset, diagonal, full); nullopt where it failed.
