@@ -47,6 +47,32 @@ target_compile_features(test_core_no_malloc PRIVATE cxx_std_20)
 target_compile_definitions(test_core_no_malloc PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 target_compile_options(test_core_no_malloc PRIVATE -UNDEBUG)
 
+# The committed coefficient tables, src/core/geomag_coefficients.cpp, are byte for byte what
+# cmake/embed_geomag.cmake generates from data/geomag/ (regenerated here into the build tree, with
+# the generator's checks of every line of the three files); on a difference the test says how to
+# regenerate. The other two show that the comparison and the checks can fail.
+set(_embed_geomag ${PROJECT_SOURCE_DIR}/cmake/embed_geomag.cmake)
+set(_geomag_out ${CMAKE_CURRENT_BINARY_DIR}/geomag)
+add_test(NAME geomag_coefficients_up_to_date
+         COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_geomag_out}/up_to_date/geomag_coefficients.cpp
+                 -DCOMPARE_WITH=${PROJECT_SOURCE_DIR}/src/core/geomag_coefficients.cpp
+                 -P ${_embed_geomag})
+add_test(NAME geomag_coefficients_check_detects_difference
+         COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_geomag_out}/detects_difference/geomag_coefficients.cpp
+                 -DCOMPARE_WITH=${PROJECT_SOURCE_DIR}/src/core/geomag_coefficients.hpp
+                 -P ${_embed_geomag})
+# (CMake rewraps the messages: any space may be a line break.)
+set(_differs "geomag_coefficients.hpp[ \n]+differs[ \n]+from.*cmake -P cmake/embed_geomag.cmake")
+set_tests_properties(geomag_coefficients_check_detects_difference PROPERTIES
+                     PASS_REGULAR_EXPRESSION "${_differs}")
+add_test(NAME geomag_generator_rejects_bad_file
+         COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_geomag_out}/rejects_bad_file/geomag_coefficients.cpp
+                 -DWMM2025=${CMAKE_CURRENT_SOURCE_DIR}/data/geomag/bad/WMM2025_missing_line.COF
+                 -P ${_embed_geomag})
+set(_rejects "WMM2025_missing_line.COF:6:[ \n]+expected[ \n]+n=2[ \n]+m=2,[ \n]+got[ \n]+n=3")
+set_tests_properties(geomag_generator_rejects_bad_file PROPERTIES
+                     PASS_REGULAR_EXPRESSION "${_rejects}[ \n]+m=0")
+
 if(MAGCAL_BUILD_DESKTOP)
   magcal_add_test(test_io
     io/test_sample_reader.cpp

@@ -1,5 +1,5 @@
 // Internal: the layout of the coefficient tables that cmake/embed_geomag.cmake generates from
-// data/geomag/ (geomag_coefficients.cpp in the build tree). Not a public header.
+// data/geomag/ (geomag_coefficients.cpp, committed next to this file). Not a public header.
 //
 // Flat arrays indexed by index(n, m) = n (n + 1) / 2 + m, 0 <= m <= n; entry 0 (n = 0) is zero.
 // Gauss coefficients in nT, secular variation in nT/year, Schmidt semi-normalised.

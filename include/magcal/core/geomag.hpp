@@ -16,8 +16,9 @@
 // ellipsoid (not above sea level; the geoid differs by up to about 100 m, a negligible change).
 //
 // The models: spherical-harmonic synthesis of the internal potential, degree 12 (WMM) or 13
-// (IGRF), Schmidt semi-normalised Gauss coefficients compiled into the library (generated at build
-// time from data/geomag/, see docs/geomag.md for the equations and the measured accuracy).
+// (IGRF), Schmidt semi-normalised Gauss coefficients compiled into the library (generated from
+// data/geomag/ into src/core/geomag_coefficients.cpp, see docs/geomag.md for the equations and the
+// measured accuracy).
 // Secular variation: WMM is linear from its epoch; IGRF is its 5-year model set interpolated
 // linearly, the last interval (2025-2030) by its predictive secular variation. The rates returned
 // are the exact time derivatives of that model (nT/year, degrees/year).
