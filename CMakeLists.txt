@@ -8,19 +8,76 @@ else()
   set(MAGCAL_MASTER_PROJECT OFF)
 endif()
 
-option(MAGCAL_BUILD_DESKTOP "Build magcal::io and the magcal command-line tool" ON)
+# ---------------------------------------------------------------------------------------------
+# What gets built. magcal::core (the firmware tier) always; it needs only Eigen. The rest is
+# opt-in or follows from whether magcal is the top-level project (docs/embedded.md):
+#   MAGCAL_BUILD_IO   magcal::io, the desktop tier (fmt, nlohmann-json, Threads)       default ON
+#   MAGCAL_BUILD_CLI  the magcal executable; needs MAGCAL_BUILD_IO      default ON only top-level
+include(CMakeDependentOption)
+
+# MAGCAL_BUILD_DESKTOP, deprecated. When defined (-D, a cache entry left by an older magcal, or a
+# parent project's variable) it sets MAGCAL_BUILD_IO and MAGCAL_BUILD_CLI to its value, with a
+# deprecation warning, and its cache entry is removed: a -D applies once, to the configure it was
+# given to, and later choices of MAGCAL_BUILD_IO / MAGCAL_BUILD_CLI are not overridden.
+if(DEFINED MAGCAL_BUILD_DESKTOP)
+  if(MAGCAL_BUILD_DESKTOP)
+    set(_magcal_desktop ON)
+  else()
+    set(_magcal_desktop OFF)
+  endif()
+  message(DEPRECATION "MAGCAL_BUILD_DESKTOP is deprecated: use MAGCAL_BUILD_IO (magcal::io) and "
+                      "MAGCAL_BUILD_CLI (the magcal executable). MAGCAL_BUILD_DESKTOP="
+                      "${MAGCAL_BUILD_DESKTOP} sets both to ${_magcal_desktop}.")
+  set(MAGCAL_BUILD_IO ${_magcal_desktop} CACHE BOOL "Build magcal::io (the desktop tier)" FORCE)
+  set(MAGCAL_BUILD_CLI ${_magcal_desktop} CACHE BOOL "Build the magcal command-line tool" FORCE)
+  # A parent project's normal variable of the same name would hide the cache entry.
+  set(MAGCAL_BUILD_IO ${_magcal_desktop})
+  set(MAGCAL_BUILD_CLI ${_magcal_desktop})
+  unset(MAGCAL_BUILD_DESKTOP CACHE)
+endif()
+
+option(MAGCAL_BUILD_IO
+       "Build magcal::io (the desktop tier: readers, JSON, reports; needs fmt, nlohmann-json)" ON)
+# Off while MAGCAL_BUILD_IO is off (the CLI links magcal::io); the cached choice comes back with it.
+cmake_dependent_option(MAGCAL_BUILD_CLI
+                       "Build the magcal command-line tool (needs MAGCAL_BUILD_IO, and CLI11)"
+                       ${MAGCAL_MASTER_PROJECT} "MAGCAL_BUILD_IO" OFF)
 option(MAGCAL_BUILD_TESTS "Build the tests" ${MAGCAL_MASTER_PROJECT})
-option(MAGCAL_BUILD_BENCH "Build the benchmarks" ${MAGCAL_MASTER_PROJECT})
+option(MAGCAL_BUILD_BENCH "Build the benchmarks (needs MAGCAL_BUILD_IO)" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_INSTALL "Generate the install target" ${MAGCAL_MASTER_PROJECT})
 
 if(MAGCAL_MASTER_PROJECT AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# The warnings of magcal's own libraries and executables.
+set(MAGCAL_WARNINGS $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra>)
+
+# magcal_add_library(<component> <source>...): the library magcal_<component>, alias and exported
+# name magcal::<component>, public headers include/magcal/<component>/, C++20, magcal's warnings;
+# installed with its headers and listed as a component of the installed package
+# (find_package(magcal COMPONENTS <component>)).
+function(magcal_add_library component)
+  set(target magcal_${component})
+  add_library(${target} ${ARGN})
+  add_library(magcal::${component} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${component} OUTPUT_NAME ${target})
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                              $<INSTALL_INTERFACE:include>)
+  target_compile_options(${target} PRIVATE ${MAGCAL_WARNINGS})
+  set_property(GLOBAL APPEND PROPERTY MAGCAL_LIBRARY_COMPONENTS ${component})
+endfunction()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # ---------------------------------------------------------------------------------------------
 # Firmware tier: magcal::core. Fixed-size Eigen, no heap in streaming paths, no exceptions, no I/O.
+# Needs Eigen only.
+#
+# A firmware build without CMake compiles exactly these files (every .cpp in src/core/) in C++20
+# with include/ and Eigen 3.3+ on the include path (src/core/'s internal headers are found next to
+# the sources); tests/consumer_subdir/run.sh does that with bare compiler calls (docs/embedded.md).
 set(MAGCAL_CORE_SOURCES
     src/core/minmax.cpp
     src/core/sphere_fit.cpp
@@ -40,41 +97,39 @@ set(MAGCAL_CORE_SOURCES
 list(TRANSFORM MAGCAL_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/
      OUTPUT_VARIABLE MAGCAL_CORE_SOURCES_ABS)
 
-add_library(magcal_core ${MAGCAL_CORE_SOURCES})
-add_library(magcal::core ALIAS magcal_core)
-set_target_properties(magcal_core PROPERTIES EXPORT_NAME core OUTPUT_NAME magcal_core)
-target_compile_features(magcal_core PUBLIC cxx_std_20)
-target_include_directories(magcal_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-                                              $<INSTALL_INTERFACE:include>)
+magcal_add_library(core ${MAGCAL_CORE_SOURCES})
 target_link_libraries(magcal_core PUBLIC Eigen3::Eigen)
-target_compile_options(magcal_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>
+target_compile_options(magcal_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wpedantic>
                                            # GCC 12 false positive inside Eigen 3.4 LDLT
                                            $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 # ---------------------------------------------------------------------------------------------
-# Desktop tier: magcal::io and the CLI.
-if(MAGCAL_BUILD_DESKTOP)
+# Desktop tier (MAGCAL_BUILD_IO): libraries on top of magcal::core that may allocate, throw, use
+# threads and files. Each is a magcal_add_library() component in this block, after magcal_io which
+# the others build on; their dependencies are found here (and in cmake/magcalConfig.cmake.in).
+if(MAGCAL_BUILD_IO)
   find_package(fmt REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
-  find_package(CLI11 REQUIRED)
   find_package(Threads REQUIRED)
 
-  add_library(magcal_io
-              src/io/sample_reader.cpp
-              src/io/calibration_json.cpp
-              src/io/atomic_file.cpp
-              src/io/simulate.cpp
-              src/io/bounded_samples.cpp
-              src/io/svg_plot.cpp
-              src/io/html_report.cpp)
-  add_library(magcal::io ALIAS magcal_io)
-  set_target_properties(magcal_io PROPERTIES EXPORT_NAME io OUTPUT_NAME magcal_io)
-  target_include_directories(magcal_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-                                              $<INSTALL_INTERFACE:include>)
+  magcal_add_library(io
+                     src/io/sample_reader.cpp
+                     src/io/calibration_json.cpp
+                     src/io/atomic_file.cpp
+                     src/io/simulate.cpp
+                     src/io/bounded_samples.cpp
+                     src/io/svg_plot.cpp
+                     src/io/html_report.cpp)
   target_link_libraries(magcal_io PUBLIC magcal::core nlohmann_json::nlohmann_json Threads::Threads
-                                PRIVATE fmt::fmt)
-  target_compile_options(magcal_io PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+                                  PRIVATE fmt::fmt)
 
+  # Further desktop libraries (magcal_add_library(<name> ...), linking magcal::io) go here.
+endif()
+
+# ---------------------------------------------------------------------------------------------
+# The command-line tool (MAGCAL_BUILD_CLI, on top of the desktop tier).
+if(MAGCAL_BUILD_CLI)
+  find_package(CLI11 REQUIRED)
   add_executable(magcal
                  src/cli/main.cpp
                  src/cli/fit_command.cpp
@@ -90,8 +145,15 @@ if(MAGCAL_BUILD_DESKTOP)
                  src/cli/coverage_report.cpp)
   target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
                                        nlohmann_json::nlohmann_json CLI11::CLI11)
-  target_compile_options(magcal PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+  target_compile_options(magcal PRIVATE ${MAGCAL_WARNINGS})
+elseif(DEFINED CACHE{MAGCAL_BUILD_CLI} AND "$CACHE{MAGCAL_BUILD_CLI}" AND NOT MAGCAL_BUILD_IO)
+  message(STATUS "magcal: not building the CLI: MAGCAL_BUILD_CLI needs MAGCAL_BUILD_IO")
 endif()
+
+get_property(MAGCAL_LIBRARY_COMPONENTS GLOBAL PROPERTY MAGCAL_LIBRARY_COMPONENTS)
+list(JOIN MAGCAL_LIBRARY_COMPONENTS ", " _magcal_libraries)
+message(STATUS "magcal ${PROJECT_VERSION}: libraries ${_magcal_libraries}; CLI "
+               "${MAGCAL_BUILD_CLI}; tests ${MAGCAL_BUILD_TESTS}")
 
 if(MAGCAL_BUILD_TESTS)
   enable_testing()
@@ -109,22 +171,36 @@ if(MAGCAL_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
 
-if(MAGCAL_BUILD_BENCH AND MAGCAL_BUILD_DESKTOP)
-  add_subdirectory(bench)
+if(MAGCAL_BUILD_BENCH)
+  if(MAGCAL_BUILD_IO)
+    add_subdirectory(bench)
+  else()
+    message(STATUS "magcal: not building the benchmarks: MAGCAL_BUILD_BENCH needs MAGCAL_BUILD_IO")
+  endif()
 endif()
 
 if(MAGCAL_INSTALL)
   include(GNUInstallDirs)
   include(CMakePackageConfigHelpers)
-  set(_targets magcal_core)
-  if(MAGCAL_BUILD_DESKTOP)
-    list(APPEND _targets magcal_io magcal)
+  # The package's components: the libraries built (core, io, ...) and cli, the magcal executable
+  # (magcal::magcal). cmake/magcalConfig.cmake.in declares them.
+  set(MAGCAL_PACKAGE_COMPONENTS ${MAGCAL_LIBRARY_COMPONENTS})
+  list(TRANSFORM MAGCAL_LIBRARY_COMPONENTS PREPEND magcal_ OUTPUT_VARIABLE _targets)
+  if(MAGCAL_BUILD_CLI)
+    list(APPEND _targets magcal)
+    list(APPEND MAGCAL_PACKAGE_COMPONENTS cli)
   endif()
   install(TARGETS ${_targets} EXPORT magcalTargets
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY include/magcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  # The public headers of the libraries built, and only those.
+  foreach(_component IN LISTS MAGCAL_LIBRARY_COMPONENTS)
+    if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/magcal/${_component})
+      install(DIRECTORY include/magcal/${_component}
+              DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/magcal)
+    endif()
+  endforeach()
   install(EXPORT magcalTargets NAMESPACE magcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
   configure_package_config_file(cmake/magcalConfig.cmake.in
                                 ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake

@@ -1,4 +1,6 @@
-# Examples build and run in CI (each is also a CTest test that checks its own result).
+# Examples build and run in CI (each is also a CTest test that checks its own result). Those here
+# use magcal::core only and build in every configuration; one that needs magcal::io goes in an
+# if(MAGCAL_BUILD_IO) block.
 add_executable(example_streaming_calibration streaming_calibration.cpp)
 target_link_libraries(example_streaming_calibration PRIVATE magcal::core)
 if(MAGCAL_BUILD_TESTS)

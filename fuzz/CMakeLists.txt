@@ -5,8 +5,8 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MAGCAL_BUILD_FUZZERS needs clang (libFuzzer): configure with "
                       "-DCMAKE_CXX_COMPILER=clang++")
 endif()
-if(NOT MAGCAL_BUILD_DESKTOP)
-  message(FATAL_ERROR "MAGCAL_BUILD_FUZZERS needs MAGCAL_BUILD_DESKTOP=ON (the readers)")
+if(NOT MAGCAL_BUILD_IO)
+  message(FATAL_ERROR "MAGCAL_BUILD_FUZZERS needs MAGCAL_BUILD_IO=ON (the readers, fmt, nlohmann-json)")
 endif()
 
 set(_magcal_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined

@@ -73,7 +73,8 @@ set(_rejects "WMM2025_missing_line.COF:6:[ \n]+expected[ \n]+n=2[ \n]+m=2,[ \n]+
 set_tests_properties(geomag_generator_rejects_bad_file PROPERTIES
                      PASS_REGULAR_EXPRESSION "${_rejects}[ \n]+m=0")
 
-if(MAGCAL_BUILD_DESKTOP)
+# The desktop tier (MAGCAL_BUILD_IO).
+if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io
     io/test_sample_reader.cpp
     io/test_calibration_json.cpp
@@ -86,12 +87,31 @@ if(MAGCAL_BUILD_DESKTOP)
   magcal_add_test(test_quality core/test_quality.cpp)
   target_link_libraries(test_quality PRIVATE magcal::io magcal::core)
 
+  magcal_add_test(test_recordings core/test_recordings.cpp)
+  target_link_libraries(test_recordings PRIVATE magcal::io magcal::core)
+
+  # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
+  # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
+  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
+    add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
+                                     ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+    target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
+  endforeach()
+  add_test(NAME replay_fuzz_sample_reader
+           COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
+  add_test(NAME replay_fuzz_calibration_json
+           COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_calibration_json)
+endif()
+
+# Against the magcal executable (MAGCAL_BUILD_CLI).
+if(MAGCAL_BUILD_CLI)
   magcal_add_test(test_quality_cli cli/test_quality_cli.cpp)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
-
-  magcal_add_test(test_recordings core/test_recordings.cpp)
-  target_link_libraries(test_recordings PRIVATE magcal::io magcal::core)
 
   magcal_add_test(test_cli cli/test_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
@@ -145,21 +165,6 @@ if(MAGCAL_BUILD_DESKTOP)
   target_compile_definitions(test_bad_input PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                              MAGCAL_BAD_INPUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_input")
   add_dependencies(test_bad_input magcal)
-  # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
-  # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
-  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
-    add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
-                                     ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
-    target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
-  endforeach()
-  add_test(NAME replay_fuzz_sample_reader
-           COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
-                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
-                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
-  add_test(NAME replay_fuzz_calibration_json
-           COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
-                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
-                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_calibration_json)
 
   magcal_add_test(test_faults cli/test_faults.cpp)
   target_compile_definitions(test_faults PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
@@ -167,7 +172,8 @@ if(MAGCAL_BUILD_DESKTOP)
 endif()
 
 # The build contract: an installed magcal is usable from another project through find_package.
-if(MAGCAL_BUILD_DESKTOP AND MAGCAL_INSTALL)
+if(MAGCAL_BUILD_IO AND MAGCAL_INSTALL)
   add_test(NAME find_package_consumer
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR}
+                   ${MAGCAL_BUILD_CLI})
 endif()
