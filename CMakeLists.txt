@@ -13,6 +13,7 @@ endif()
 # opt-in or follows from whether magcal is the top-level project (docs/embedded.md):
 #   MAGCAL_BUILD_IO   magcal::io, the desktop tier (fmt, nlohmann-json, Threads)       default ON
 #   MAGCAL_BUILD_CLI  the magcal executable; needs MAGCAL_BUILD_IO      default ON only top-level
+#   MAGCAL_WERROR     -Werror on every magcal target                                  default OFF
 include(CMakeDependentOption)
 
 # MAGCAL_BUILD_DESKTOP, deprecated. When defined (-D, a cache entry left by an older magcal, or a
@@ -45,13 +46,21 @@ cmake_dependent_option(MAGCAL_BUILD_CLI
 option(MAGCAL_BUILD_TESTS "Build the tests" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_BENCH "Build the benchmarks (needs MAGCAL_BUILD_IO)" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_INSTALL "Generate the install target" ${MAGCAL_MASTER_PROJECT})
+option(MAGCAL_WERROR "Treat compiler warnings as errors in every magcal target" OFF)
 
 if(MAGCAL_MASTER_PROJECT AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Directory-scoped: every target defined from here on, in this directory and below (core, io, the
+# CLI, tests, examples, bench, fuzzers), and none of a parent project's.
+if(MAGCAL_WERROR)
+  add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Werror>
+                      $<$<CXX_COMPILER_ID:MSVC>:/WX>)
+endif()
+
 # The warnings of magcal's own libraries and executables.
-set(MAGCAL_WARNINGS $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra>)
+set(MAGCAL_WARNINGS $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra -Wpedantic>)
 
 # magcal_add_library(<component> <source>...): the library magcal_<component>, alias and exported
 # name magcal::<component>, public headers include/magcal/<component>/, C++20, magcal's warnings;
@@ -99,9 +108,8 @@ list(TRANSFORM MAGCAL_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/
 
 magcal_add_library(core ${MAGCAL_CORE_SOURCES})
 target_link_libraries(magcal_core PUBLIC Eigen3::Eigen)
-target_compile_options(magcal_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wpedantic>
-                                           # GCC 12 false positive inside Eigen 3.4 LDLT
-                                           $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+# GCC 12 false positive inside Eigen 3.4 LDLT
+target_compile_options(magcal_core PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 # ---------------------------------------------------------------------------------------------
 # Desktop tier (MAGCAL_BUILD_IO): libraries on top of magcal::core that may allocate, throw, use
@@ -153,7 +161,7 @@ endif()
 get_property(MAGCAL_LIBRARY_COMPONENTS GLOBAL PROPERTY MAGCAL_LIBRARY_COMPONENTS)
 list(JOIN MAGCAL_LIBRARY_COMPONENTS ", " _magcal_libraries)
 message(STATUS "magcal ${PROJECT_VERSION}: libraries ${_magcal_libraries}; CLI "
-               "${MAGCAL_BUILD_CLI}; tests ${MAGCAL_BUILD_TESTS}")
+               "${MAGCAL_BUILD_CLI}; tests ${MAGCAL_BUILD_TESTS}; -Werror ${MAGCAL_WERROR}")
 
 if(MAGCAL_BUILD_TESTS)
   enable_testing()

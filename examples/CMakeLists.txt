@@ -3,6 +3,7 @@
 # if(MAGCAL_BUILD_IO) block.
 add_executable(example_streaming_calibration streaming_calibration.cpp)
 target_link_libraries(example_streaming_calibration PRIVATE magcal::core)
+target_compile_options(example_streaming_calibration PRIVATE ${MAGCAL_WARNINGS})
 if(MAGCAL_BUILD_TESTS)
   add_test(NAME example_streaming_calibration COMMAND example_streaming_calibration)
 endif()
