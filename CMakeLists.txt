@@ -154,6 +154,7 @@ if(MAGCAL_BUILD_CLI)
   target_link_libraries(magcal PRIVATE magcal::io magcal::core fmt::fmt
                                        nlohmann_json::nlohmann_json CLI11::CLI11)
   target_compile_options(magcal PRIVATE ${MAGCAL_WARNINGS})
+  target_compile_definitions(magcal PRIVATE MAGCAL_VERSION="${PROJECT_VERSION}")
 elseif(DEFINED CACHE{MAGCAL_BUILD_CLI} AND "$CACHE{MAGCAL_BUILD_CLI}" AND NOT MAGCAL_BUILD_IO)
   message(STATUS "magcal: not building the CLI: MAGCAL_BUILD_CLI needs MAGCAL_BUILD_IO")
 endif()

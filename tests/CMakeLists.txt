@@ -114,7 +114,8 @@ if(MAGCAL_BUILD_CLI)
   add_dependencies(test_quality_cli magcal)
 
   magcal_add_test(test_cli cli/test_cli.cpp)
-  target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
+                                               MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")
   add_dependencies(test_cli magcal)
 
   magcal_add_test(test_report_cli cli/test_report_cli.cpp)

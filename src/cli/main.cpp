@@ -22,6 +22,9 @@ int main(int argc, char** argv) {
       "Model: m_cal = W (m_raw - b), b subtracted, W symmetric positive definite, det(W) = 1\n"
       "unless --field-strength rescales it. Run 'magcal SUBCOMMAND --help' for details.",
       "magcal"};
+  // MAGCAL_VERSION: the CMake project's version (CMakeLists.txt).
+  app.set_version_flag("--version", "magcal " MAGCAL_VERSION,
+                       "Print the version (magcal X.Y.Z) and exit");
   app.require_subcommand(1);
   int exit_code = magcal::cli::kExitOk;
   magcal::cli::add_fit_command(app, &exit_code);

@@ -163,6 +163,14 @@ TEST_F(Cli, UsageErrorsExitWithTwo) {
   EXPECT_EQ(run("fit --help").code, 0);
 }
 
+// The version printed is the CMake project's (project(magcal VERSION ...)), on standard output.
+TEST_F(Cli, VersionIsTheProjectVersion) {
+  const Result r = run("--version");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, std::string("magcal ") + MAGCAL_PROJECT_VERSION + "\n");
+  EXPECT_EQ(r.err, "");
+}
+
 TEST_F(Cli, UnwritableOutputExitsWithFive) {
   const Result r =
       run("fit -q -o '" + (dir_ / "no/such/dir/cal.json").string() + "' '" + kQmc + "'");
