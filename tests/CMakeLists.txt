@@ -73,6 +73,15 @@ set(_rejects "WMM2025_missing_line.COF:6:[ \n]+expected[ \n]+n=2[ \n]+m=2,[ \n]+
 set_tests_properties(geomag_generator_rejects_bad_file PROPERTIES
                      PASS_REGULAR_EXPRESSION "${_rejects}[ \n]+m=0")
 
+# The build contract for embedding: magcal's source add_subdirectory()'d into another project with
+# io and the CLI off needs nothing but Eigen, and the core also builds without CMake
+# (consumer_subdir/run.sh). It builds the core twice itself: two jobs, a longer timeout.
+add_test(NAME add_subdirectory_consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer_subdir/run.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/consumer_subdir ${CMAKE_CXX_COMPILER} ${MAGCAL_WERROR}
+                 "${CMAKE_CXX_COMPILER_LAUNCHER}")
+set_tests_properties(add_subdirectory_consumer PROPERTIES PROCESSORS 2 TIMEOUT 1800)
+
 # The desktop tier (MAGCAL_BUILD_IO).
 if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io
