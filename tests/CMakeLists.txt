@@ -48,7 +48,43 @@ target_compile_features(test_core_no_malloc PRIVATE cxx_std_20)
 target_compile_definitions(test_core_no_malloc PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 target_compile_options(test_core_no_malloc PRIVATE -UNDEBUG)
 
-if(MAGCAL_BUILD_DESKTOP)
+# The committed coefficient tables, src/core/geomag_coefficients.cpp, are byte for byte what
+# cmake/embed_geomag.cmake generates from data/geomag/ (regenerated here into the build tree, with
+# the generator's checks of every line of the three files); on a difference the test says how to
+# regenerate. The other two show that the comparison and the checks can fail.
+set(_embed_geomag ${PROJECT_SOURCE_DIR}/cmake/embed_geomag.cmake)
+set(_geomag_out ${CMAKE_CURRENT_BINARY_DIR}/geomag)
+add_test(NAME geomag_coefficients_up_to_date
+         COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_geomag_out}/up_to_date/geomag_coefficients.cpp
+                 -DCOMPARE_WITH=${PROJECT_SOURCE_DIR}/src/core/geomag_coefficients.cpp
+                 -P ${_embed_geomag})
+add_test(NAME geomag_coefficients_check_detects_difference
+         COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_geomag_out}/detects_difference/geomag_coefficients.cpp
+                 -DCOMPARE_WITH=${PROJECT_SOURCE_DIR}/src/core/geomag_coefficients.hpp
+                 -P ${_embed_geomag})
+# (CMake rewraps the messages: any space may be a line break.)
+set(_differs "geomag_coefficients.hpp[ \n]+differs[ \n]+from.*cmake -P cmake/embed_geomag.cmake")
+set_tests_properties(geomag_coefficients_check_detects_difference PROPERTIES
+                     PASS_REGULAR_EXPRESSION "${_differs}")
+add_test(NAME geomag_generator_rejects_bad_file
+         COMMAND ${CMAKE_COMMAND} -DOUTPUT=${_geomag_out}/rejects_bad_file/geomag_coefficients.cpp
+                 -DWMM2025=${CMAKE_CURRENT_SOURCE_DIR}/data/geomag/bad/WMM2025_missing_line.COF
+                 -P ${_embed_geomag})
+set(_rejects "WMM2025_missing_line.COF:6:[ \n]+expected[ \n]+n=2[ \n]+m=2,[ \n]+got[ \n]+n=3")
+set_tests_properties(geomag_generator_rejects_bad_file PROPERTIES
+                     PASS_REGULAR_EXPRESSION "${_rejects}[ \n]+m=0")
+
+# The build contract for embedding: magcal's source add_subdirectory()'d into another project with
+# io and the CLI off needs nothing but Eigen, and the core also builds without CMake
+# (consumer_subdir/run.sh). It builds the core twice itself: two jobs, a longer timeout.
+add_test(NAME add_subdirectory_consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer_subdir/run.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/consumer_subdir ${CMAKE_CXX_COMPILER} ${MAGCAL_WERROR}
+                 "${CMAKE_CXX_COMPILER_LAUNCHER}")
+set_tests_properties(add_subdirectory_consumer PROPERTIES PROCESSORS 2 TIMEOUT 1800)
+
+# The desktop tier (MAGCAL_BUILD_IO).
+if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io
     io/test_sample_reader.cpp
     io/test_calibration_json.cpp
@@ -66,15 +102,35 @@ if(MAGCAL_BUILD_DESKTOP)
   magcal_add_test(test_quality core/test_quality.cpp)
   target_link_libraries(test_quality PRIVATE magcal::io magcal::core)
 
+  magcal_add_test(test_recordings core/test_recordings.cpp)
+  target_link_libraries(test_recordings PRIVATE magcal::io magcal::core)
+
+  # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
+  # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
+  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
+    add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
+                                     ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+    target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
+  endforeach()
+  add_test(NAME replay_fuzz_sample_reader
+           COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
+  add_test(NAME replay_fuzz_calibration_json
+           COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
+                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_calibration_json)
+endif()
+
+# Against the magcal executable (MAGCAL_BUILD_CLI).
+if(MAGCAL_BUILD_CLI)
   magcal_add_test(test_quality_cli cli/test_quality_cli.cpp)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
 
-  magcal_add_test(test_recordings core/test_recordings.cpp)
-  target_link_libraries(test_recordings PRIVATE magcal::io magcal::core)
-
   magcal_add_test(test_cli cli/test_cli.cpp)
-  target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
+                                               MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")
   target_link_libraries(test_cli PRIVATE Eigen3::Eigen)  # support/poses.hpp
   add_dependencies(test_cli magcal)
 
@@ -126,21 +182,6 @@ if(MAGCAL_BUILD_DESKTOP)
   target_compile_definitions(test_bad_input PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                              MAGCAL_BAD_INPUT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_input")
   add_dependencies(test_bad_input magcal)
-  # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
-  # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
-  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
-    add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
-                                     ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
-    target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
-  endforeach()
-  add_test(NAME replay_fuzz_sample_reader
-           COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
-                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
-                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
-  add_test(NAME replay_fuzz_calibration_json
-           COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
-                   ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
-                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_calibration_json)
 
   magcal_add_test(test_faults cli/test_faults.cpp)
   target_compile_definitions(test_faults PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
@@ -148,16 +189,17 @@ if(MAGCAL_BUILD_DESKTOP)
 endif()
 
 # The build contract: an installed magcal is usable from another project through find_package.
-if(MAGCAL_BUILD_DESKTOP AND MAGCAL_INSTALL)
+if(MAGCAL_BUILD_IO AND MAGCAL_INSTALL)
   add_test(NAME find_package_consumer
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR}
+                   ${MAGCAL_BUILD_CLI})
 endif()
 
 # Golden outputs: fit (text and JSON, every method and the main options), apply, heading,
 # simulate and the report's figures on the bundled recording and the test data, pinned in
 # tests/golden/expected/ (tests/golden/check_golden.py; --update rewrites them, for a deliberate
 # change reviewed in the diff).
-if(MAGCAL_BUILD_DESKTOP)
+if(MAGCAL_BUILD_CLI)
   add_test(NAME golden_outputs
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/golden/check_golden.py
                    $<TARGET_FILE:magcal>)
