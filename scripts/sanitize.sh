@@ -4,7 +4,9 @@
 # LeakSanitizer (part of ASan) fails a test that leaks.
 #
 # Not run here: find_package_consumer (it installs this build and links a consumer without the
-# sanitizer runtime; the normal suite runs it). Everything else runs, test_core_no_malloc
+# sanitizer runtime; the normal suite runs it) and add_subdirectory_consumer (it builds the core
+# twice in a project of its own, without the sanitizer flags: it would only repeat the normal
+# suite's run). Everything else runs, test_core_no_malloc
 # included: EIGEN_RUNTIME_NO_MALLOC traps inside Eigen's own allocator, before ASan's malloc.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,4 +22,4 @@ cmake --build build-asan -j2
 cd build-asan
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-ctest --output-on-failure -j2 --timeout 1200
+ctest --output-on-failure -j2 --timeout 1200 -E "^add_subdirectory_consumer$"
