@@ -71,6 +71,53 @@ struct Loss {
 //     d|y|/db = -z,              d|y|/dw = sym(u, v),
 //     dg/db = -W_u p / (|y| g),  dg/dw = (sym(z, u) + sym(p, v) / |y|) / g,
 //     dr = (d|y| - r dg) / g.
+constexpr int kBlock = 16;  // samples per block of accumulate (see there)
+using BlockArr = Eigen::Array<double, kBlock, 1>;
+
+// Loads the block at first into v (x - b, normalised units); a short block repeats its first
+// sample.
+template <typename Scalar>
+void load_block(std::span<const Vector3<Scalar>> samples, std::size_t first, int count,
+                const Eigen::Vector3d& center, double inv_scale, const Eigen::Vector3d& b,
+                BlockArr* v) {
+  for (int k = 0; k < kBlock; ++k) {
+    // A short last block repeats its first sample; the copies are masked out below.
+    const Eigen::Vector3d x =
+        (samples[first + static_cast<std::size_t>(k < count ? k : 0)].template cast<double>() -
+         center) *
+            inv_scale -
+        b;
+    v[0](k) = x.x();
+    v[1](k) = x.y();
+    v[2](k) = x.z();
+  }
+}
+
+// Adds the robust loss of the block's valid samples to *cost; scales jr by sqrt(weight), rb = it r.
+template <int N>
+void weight_block(const Loss& loss, const Eigen::Array<bool, kBlock, 1>& valid, const BlockArr& r,
+                  BlockArr* jr, BlockArr* rb, double* cost) {
+  BlockArr sw = BlockArr::Zero();
+  for (int k = 0; k < kBlock; ++k) {
+    if (!valid(k)) continue;
+    double wgt = 1;
+    *cost += loss.rho(r(k), &wgt);
+    sw(k) = std::sqrt(wgt);
+  }
+  for (int i = 0; i < N; ++i) jr[i] *= sw;
+  *rb = sw * r;
+}
+
+// Adds the block's J^T J (its lower triangle) and J^T r to e, as dot products over the samples.
+template <int K>
+void add_block(const BlockArr* jr, const BlockArr& rb, Evaluation<K>* e) {
+  constexpr int N = 3 + K;
+  for (int i = 0; i < N; ++i) {
+    e->jtr(i) += (jr[i] * rb).sum();
+    for (int j = 0; j <= i; ++j) e->jtj(i, j) += (jr[i] * jr[j]).sum();
+  }
+}
+
 template <typename Scalar, int K>
 void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
                 const Eigen::Matrix<double, 3 + K, 1>& theta, const Loss& loss, Evaluation<K>* e) {
@@ -89,8 +136,7 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
   // J^T J is added as dot products of its Jacobian rows, the lower triangle only (cheaper than a
   // general matrix product at this size). Samples whose direction is undefined (|y| = 0, or not
   // finite) carry no information and get zero Jacobian entries and residuals.
-  constexpr int kBlock = 16;
-  using Arr = Eigen::Array<double, kBlock, 1>;
+  using Arr = BlockArr;
   Arr jr[N];  // the block's Jacobian rows, times sqrt(weight)
   Arr rb;     // sqrt(weight) r
   const bool weighted = loss.kind != RobustLoss::kNone;
@@ -106,17 +152,7 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
   for (std::size_t first = 0; first < size; first += kBlock) {
     const int count = static_cast<int>(std::min<std::size_t>(kBlock, size - first));
     Arr v[3], y[3], u[3], z[3], wz[3], p[3], wp[3];
-    for (int k = 0; k < kBlock; ++k) {
-      // A short last block repeats its first sample; the copies are masked out below.
-      const Eigen::Vector3d x =
-          (samples[first + static_cast<std::size_t>(k < count ? k : 0)].template cast<double>() -
-           center) *
-              inv_scale -
-          b;
-      v[0](k) = x.x();
-      v[1](k) = x.y();
-      v[2](k) = x.z();
-    }
+    load_block(samples, first, count, center, inv_scale, b, v);
     times_w(v, y);
     const Arr ny = (y[0].square() + y[1].square() + y[2].square()).sqrt();
     Eigen::Array<bool, kBlock, 1> valid = ny > 0.0;
@@ -137,24 +173,12 @@ void accumulate(std::span<const Vector3<Scalar>> samples, const Normalization<Sc
       jr[3 + k] =
           valid.select((sym(u, v, k) - r_g * (sym(z, u, k) + inv_ny * sym(p, v, k))) * inv_g, 0.0);
     if (weighted) {
-      Arr sw = Arr::Zero();
-      for (int k = 0; k < kBlock; ++k) {
-        if (!valid(k)) continue;
-        double wgt = 1;
-        cost += loss.rho(r(k), &wgt);
-        sw(k) = std::sqrt(wgt);
-      }
-      for (int i = 0; i < N; ++i) jr[i] *= sw;
-      rb = sw * r;
+      weight_block<N>(loss, valid, r, jr, &rb, &cost);
     } else {
       rb = r;
       cost += 0.5 * r.square().sum();
     }
-    // J^T J (its lower triangle) and J^T r of the block, as dot products over the samples.
-    for (int i = 0; i < N; ++i) {
-      e->jtr(i) += (jr[i] * rb).sum();
-      for (int j = 0; j <= i; ++j) e->jtj(i, j) += (jr[i] * jr[j]).sum();
-    }
+    add_block<K>(jr, rb, e);
   }
   const Eigen::Matrix<double, N, N> full = e->jtj.template selfadjointView<Eigen::Lower>();
   e->jtj = full;
@@ -230,6 +254,35 @@ struct LoopEnd {
   StopReason reason;
 };
 
+// The Newton decrement d = g^T (J^T J)^-1 g / 2: the cost decrease the undamped (Gauss-Newton)
+// step predicts, near the minimum the decrease still available. True (with *end set) when it is
+// below cost_tolerance of the cost, or when the step is shorter than standard_error_tolerance
+// standard errors of the estimate: its covariance is sigma^2 (J^T J)^-1, so the step's length in
+// standard errors is sqrt(delta^T J^T J delta) / sigma = sqrt(2 d) / sigma.
+template <int K>
+bool decrement_converged(const Evaluation<K>& cur, const Loss& loss, std::size_t samples,
+                         double cost_tol, double se_tol, LoopEnd* end) {
+  constexpr int N = 3 + K;
+  using VecN = Eigen::Matrix<double, N, 1>;
+  VecN gn;
+  if (detail::solve_spd<double, N>(cur.jtj, VecN(-cur.jtr), &gn)) {
+    const double decrement = -0.5 * cur.jtr.dot(gn);
+    const double dof = static_cast<double>(samples) - N;
+    const double var = loss.kind != RobustLoss::kNone ? loss.sigma * loss.sigma
+                       : dof > 0                      ? 2.0 * cur.cost / dof
+                                                      : 0.0;
+    if (decrement <= cost_tol * cur.cost) {
+      *end = {FitStatus::kConverged, StopReason::kPredictedDecrease};
+      return true;
+    }
+    if (2.0 * decrement <= se_tol * se_tol * var) {
+      *end = {FitStatus::kConverged, StopReason::kStandardErrorTolerance};
+      return true;
+    }
+  }
+  return false;
+}
+
 // Levenberg-Marquardt from theta with a fixed loss; theta and cur are updated to the best point.
 template <typename Scalar, int K>
 LoopEnd lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
@@ -260,30 +313,8 @@ LoopEnd lm_iterate(std::span<const Vector3<Scalar>> samples, const Normalization
       end = {FitStatus::kConverged, StopReason::kZeroCost};  // noise-free: nothing to reduce
       break;
     }
-    // The Newton decrement d = g^T (J^T J)^-1 g / 2: the cost decrease the undamped
-    // (Gauss-Newton) step predicts, near the minimum the decrease still available. Stop, without
-    // the pass that would only confirm it, when it is below cost_tolerance of the cost, or when
-    // the step is shorter than standard_error_tolerance standard errors of the estimate: its
-    // covariance is sigma^2 (J^T J)^-1, so the step's length in standard errors is
-    // sqrt(delta^T J^T J delta) / sigma = sqrt(2 d) / sigma.
-    {
-      VecN gn;
-      if (detail::solve_spd<double, N>(cur->jtj, VecN(-cur->jtr), &gn)) {
-        const double decrement = -0.5 * cur->jtr.dot(gn);
-        const double dof = static_cast<double>(samples.size()) - N;
-        const double var = loss.kind != RobustLoss::kNone ? loss.sigma * loss.sigma
-                           : dof > 0                      ? 2.0 * cur->cost / dof
-                                                          : 0.0;
-        if (decrement <= cost_tol * cur->cost) {
-          end = {FitStatus::kConverged, StopReason::kPredictedDecrease};
-          break;
-        }
-        if (2.0 * decrement <= se_tol * se_tol * var) {
-          end = {FitStatus::kConverged, StopReason::kStandardErrorTolerance};
-          break;
-        }
-      }
-    }
+    // Stop on the Newton decrement, without the pass that would only confirm it.
+    if (decrement_converged<K>(*cur, loss, samples.size(), cost_tol, se_tol, &end)) break;
     MatN a = cur->jtj;
     a.diagonal() += lambda * cur->jtj.diagonal();
     VecN delta;
@@ -335,6 +366,141 @@ std::size_t count_beyond(std::span<const Vector3<Scalar>> samples, const Calibra
   return far;
 }
 
+// theta = [b, w] of the initial calibration (normalised units).
+template <typename Scalar, int K>
+Eigen::Matrix<double, 3 + K, 1> start_theta(const Calibration<Scalar>& initial_n) {
+  Eigen::Matrix<double, 3 + K, 1> theta;
+  theta.template head<3>() = initial_n.hard_iron.template cast<double>();
+  // W_u = W / F maps the initial ellipsoid onto the unit sphere.
+  const Eigen::Matrix3d w0 =
+      initial_n.soft_iron.template cast<double>() / static_cast<double>(initial_n.field_strength);
+  theta.template tail<K>() = shape_params<K>(w0);
+  return theta;
+}
+
+// kAuto: Cauchy when more than auto_outlier_fraction of the samples lie beyond 5 sigma at theta.
+template <typename Scalar, int K>
+RobustLoss resolve_auto_loss(std::span<const Vector3<Scalar>> samples,
+                             const Normalization<Scalar>& n,
+                             const Eigen::Matrix<double, 3 + K, 1>& theta,
+                             const MlFitOptions<Scalar>& options, double sigma_robust) {
+  const double nscale = static_cast<double>(n.scale);
+  const auto far =
+      count_beyond(samples, theta_calibration<Scalar, K>(n, theta), 5.0 * sigma_robust * nscale);
+  return static_cast<double>(far) > static_cast<double>(options.auto_outlier_fraction) *
+                                        static_cast<double>(samples.size())
+             ? RobustLoss::kCauchy
+             : RobustLoss::kNone;
+}
+
+// The summary takes the status and the stop reason of the run whose result it reports.
+template <typename Scalar>
+void take_end(MlFitSummary<Scalar>* s, const LoopEnd& end) {
+  s->status = end.status;
+  s->stop_reason = end.reason;
+}
+
+// The robust fit: Levenberg-Marquardt with the loss at scale sigma_robust, re-estimated at each
+// solution until it settles (at most kRounds fits). False when its failure is the summary's result.
+template <typename Scalar, int K>
+bool robust_rounds(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                   const MlFitOptions<Scalar>& options, Loss* loss_io, double* sigma_io,
+                   Eigen::Matrix<double, 3 + K, 1>* theta_io, Evaluation<K>* cur_io,
+                   MlFitSummary<Scalar>* s_io) {
+  using VecN = Eigen::Matrix<double, 3 + K, 1>;
+  Loss& loss = *loss_io;
+  double& sigma_robust = *sigma_io;
+  VecN& theta = *theta_io;
+  Evaluation<K>& cur = *cur_io;
+  MlFitSummary<Scalar>& s = *s_io;
+  const double nscale = static_cast<double>(n.scale);
+  const double scale2 = nscale * nscale;
+  const double tuning = options.loss_tuning > 0           ? static_cast<double>(options.loss_tuning)
+                        : loss.kind == RobustLoss::kHuber ? 1.345
+                                                          : 2.3849;
+  const bool fixed_scale = options.loss_scale > 0;
+  if (fixed_scale) sigma_robust = static_cast<double>(options.loss_scale) / nscale;
+  constexpr int kRounds = 6;
+  bool any = false;
+  for (int round = 0; round < kRounds; ++round) {
+    loss.t = tuning * sigma_robust;
+    loss.sigma = sigma_robust;
+    VecN theta_try = theta;
+    Evaluation<K> e;
+    double c0 = 0;
+    const LoopEnd end =
+        lm_iterate<Scalar, K>(samples, n, loss, options, &theta_try, &e, &s.iterations, &c0);
+    if (!usable(end.status)) {
+      if (!any && options.loss != RobustLoss::kAuto) {
+        take_end(&s, end);
+        return false;
+      }
+      break;  // keep the last usable solution
+    }
+    if (!any && options.loss != RobustLoss::kAuto)
+      s.initial_cost = static_cast<Scalar>(c0 * scale2);
+    any = true;
+    theta = theta_try;
+    cur = e;
+    take_end(&s, end);
+    if (fixed_scale) break;
+    const double next = sigma_at<Scalar, K>(samples, n, theta);
+    const bool settled = std::fabs(next - sigma_robust) <= 0.01 * sigma_robust;
+    sigma_robust = std::max(next, 1e-12);
+    if (settled) break;
+  }
+  s.loss_scale = static_cast<Scalar>(sigma_robust * nscale);
+  s.rejection_threshold =
+      static_cast<Scalar>(static_cast<double>(options.rejection_sigmas) * sigma_robust * nscale);
+  if (!any) loss.kind = RobustLoss::kNone;
+  s.loss = loss.kind;
+  return true;
+}
+
+// Fills u from the evaluation at the solution (normalised units, shape matrix w).
+template <typename Scalar, int K>
+void fill_uncertainty(const Evaluation<K>& cur, std::size_t samples, const Loss& loss,
+                      double sigma_robust, double nscale, const Eigen::Matrix3d& w, ModelKind model,
+                      MlUncertainty<Scalar>* u_out) {
+  constexpr int N = 3 + K;
+  using MatN = Eigen::Matrix<double, N, N>;
+  MlUncertainty<Scalar>& u = *u_out;
+  // Uncertainty: cov(theta) = sigma^2 (J^T W J)^-1 at the solution (normalised units), with sigma
+  // the residual standard deviation sqrt(sum r^2 / (N - p)), or the robust scale when a robust
+  // loss was used. Mapped to input units: b = c + s b_n, W_u = W_u,n / s (docs/model.md).
+  const double dof = static_cast<double>(samples) - N;
+  const double sigma_n = loss.kind != RobustLoss::kNone ? sigma_robust
+                         : dof > 0                      ? std::sqrt(2.0 * cur.cost / dof)
+                                                        : 0.0;
+  MatN inv;
+  {
+    Eigen::LDLT<MatN> ldlt(cur.jtj);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && dof > 0) {
+      inv = ldlt.solve(MatN::Identity());
+      u.valid = inv.allFinite();
+    }
+  }
+  u.noise_sigma = static_cast<Scalar>(sigma_n * nscale);
+  u.parameters = N;
+  u.model = model;
+  if (!u.valid) return;
+  // theta in input units = D(s) theta_n (ml_parametrization.hpp).
+  const Eigen::Matrix<double, N, 1> d = detail::unit_scale(N, nscale).template head<N>();
+  const MatN cov = sigma_n * sigma_n * d.asDiagonal() * inv * d.asDiagonal();
+  u.covariance.setZero();
+  u.covariance.template topLeftCorner<N, N>() = cov.template cast<Scalar>();
+  u.hard_iron_covariance = cov.template topLeftCorner<3, 3>().template cast<Scalar>();
+  u.hard_iron_sigma = cov.diagonal().template head<3>().cwiseSqrt().template cast<Scalar>();
+  // W = W_u / det(W_u)^(1/3): its derivative over w (ml_parametrization.hpp).
+  const Eigen::Matrix<double, 9, K> g = detail::unit_determinant_jacobian<K>(w);
+  const Eigen::Matrix<double, K, K> cov_w_n =
+      sigma_n * sigma_n * inv.template bottomRightCorner<K, K>();
+  const Eigen::Matrix<double, 9, 1> var_w = (g * cov_w_n * g.transpose()).diagonal();
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r)
+      u.soft_iron_sigma(r, c) = static_cast<Scalar>(std::sqrt(std::max(var_w(3 * c + r), 0.0)));
+}
+
 template <typename Scalar, int K>
 MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> samples,
                                          const Normalization<Scalar>& n,
@@ -342,30 +508,19 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
                                          const MlFitOptions<Scalar>& options, ModelKind model) {
   constexpr int N = 3 + K;
   using VecN = Eigen::Matrix<double, N, 1>;
-  using MatN = Eigen::Matrix<double, N, N>;
   MlFitSummary<Scalar> s;
   s.samples = samples.size();
   const double nscale = static_cast<double>(n.scale);
   const double scale2 = nscale * nscale;
 
-  VecN theta;
-  theta.template head<3>() = initial_n.hard_iron.template cast<double>();
-  // W_u = W / F maps the initial ellipsoid onto the unit sphere.
-  const Eigen::Matrix3d w0 =
-      initial_n.soft_iron.template cast<double>() / static_cast<double>(initial_n.field_strength);
-  theta.template tail<K>() = shape_params<K>(w0);
+  VecN theta = start_theta<Scalar, K>(initial_n);
 
   Evaluation<K> cur;
-  // The summary takes the status and the stop reason of the run whose result it reports.
-  const auto take = [&s](const LoopEnd& end) {
-    s.status = end.status;
-    s.stop_reason = end.reason;
-  };
   // A least-squares run from theta; false when its result cannot be used.
   const auto least_squares = [&]() {
     double initial_cost = 0;
-    take(lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
-                               &initial_cost));
+    take_end(&s, lm_iterate<Scalar, K>(samples, n, Loss{}, options, &theta, &cur, &s.iterations,
+                                       &initial_cost));
     s.initial_cost = static_cast<Scalar>(initial_cost * scale2);
     return usable(s.status);
   };
@@ -382,55 +537,12 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   loss.kind = options.loss;
   double sigma_robust =
       options.loss == RobustLoss::kNone ? 0.0 : sigma_at<Scalar, K>(samples, n, theta);
-  if (options.loss == RobustLoss::kAuto) {
-    const auto far =
-        count_beyond(samples, theta_calibration<Scalar, K>(n, theta), 5.0 * sigma_robust * nscale);
-    loss.kind = static_cast<double>(far) > static_cast<double>(options.auto_outlier_fraction) *
-                                               static_cast<double>(samples.size())
-                    ? RobustLoss::kCauchy
-                    : RobustLoss::kNone;
-  }
+  if (options.loss == RobustLoss::kAuto)
+    loss.kind = resolve_auto_loss<Scalar, K>(samples, n, theta, options, sigma_robust);
   s.loss = loss.kind;
   if (loss.kind != RobustLoss::kNone && sigma_robust > 1e-12) {
-    const double tuning = options.loss_tuning > 0 ? static_cast<double>(options.loss_tuning)
-                          : loss.kind == RobustLoss::kHuber ? 1.345
-                                                            : 2.3849;
-    const bool fixed_scale = options.loss_scale > 0;
-    if (fixed_scale) sigma_robust = static_cast<double>(options.loss_scale) / nscale;
-    constexpr int kRounds = 6;
-    bool any = false;
-    for (int round = 0; round < kRounds; ++round) {
-      loss.t = tuning * sigma_robust;
-      loss.sigma = sigma_robust;
-      VecN theta_try = theta;
-      Evaluation<K> e;
-      double c0 = 0;
-      const LoopEnd end =
-          lm_iterate<Scalar, K>(samples, n, loss, options, &theta_try, &e, &s.iterations, &c0);
-      if (!usable(end.status)) {
-        if (!any && options.loss != RobustLoss::kAuto) {
-          take(end);
-          return s;
-        }
-        break;  // keep the last usable solution
-      }
-      if (!any && options.loss != RobustLoss::kAuto)
-        s.initial_cost = static_cast<Scalar>(c0 * scale2);
-      any = true;
-      theta = theta_try;
-      cur = e;
-      take(end);
-      if (fixed_scale) break;
-      const double next = sigma_at<Scalar, K>(samples, n, theta);
-      const bool settled = std::fabs(next - sigma_robust) <= 0.01 * sigma_robust;
-      sigma_robust = std::max(next, 1e-12);
-      if (settled) break;
-    }
-    s.loss_scale = static_cast<Scalar>(sigma_robust * nscale);
-    s.rejection_threshold =
-        static_cast<Scalar>(static_cast<double>(options.rejection_sigmas) * sigma_robust * nscale);
-    if (!any) loss.kind = RobustLoss::kNone;
-    s.loss = loss.kind;
+    if (!robust_rounds<Scalar, K>(samples, n, options, &loss, &sigma_robust, &theta, &cur, &s))
+      return s;
   } else {
     loss.kind = RobustLoss::kNone;
     s.loss = loss.kind;
@@ -457,41 +569,8 @@ MlFitSummary<Scalar> levenberg_marquardt(std::span<const Vector3<Scalar>> sample
   s.calibration = n.to_input_units(cal_n);
   s.final_cost = static_cast<Scalar>(cur.cost * scale2);
 
-  // Uncertainty: cov(theta) = sigma^2 (J^T W J)^-1 at the solution (normalised units), with sigma
-  // the residual standard deviation sqrt(sum r^2 / (N - p)), or the robust scale when a robust
-  // loss was used. Mapped to input units: b = c + s b_n, W_u = W_u,n / s (docs/model.md).
-  MlUncertainty<Scalar>& u = s.uncertainty;
-  const double dof = static_cast<double>(samples.size()) - N;
-  const double sigma_n = loss.kind != RobustLoss::kNone ? sigma_robust
-                         : dof > 0                      ? std::sqrt(2.0 * cur.cost / dof)
-                                                        : 0.0;
-  MatN inv;
-  {
-    Eigen::LDLT<MatN> ldlt(cur.jtj);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && dof > 0) {
-      inv = ldlt.solve(MatN::Identity());
-      u.valid = inv.allFinite();
-    }
-  }
-  u.noise_sigma = static_cast<Scalar>(sigma_n * nscale);
-  u.parameters = N;
-  u.model = model;
-  if (!u.valid) return s;
-  // theta in input units = D(s) theta_n (ml_parametrization.hpp).
-  const Eigen::Matrix<double, N, 1> d = detail::unit_scale(N, nscale).template head<N>();
-  const MatN cov = sigma_n * sigma_n * d.asDiagonal() * inv * d.asDiagonal();
-  u.covariance.setZero();
-  u.covariance.template topLeftCorner<N, N>() = cov.template cast<Scalar>();
-  u.hard_iron_covariance = cov.template topLeftCorner<3, 3>().template cast<Scalar>();
-  u.hard_iron_sigma = cov.diagonal().template head<3>().cwiseSqrt().template cast<Scalar>();
-  // W = W_u / det(W_u)^(1/3): its derivative over w (ml_parametrization.hpp).
-  const Eigen::Matrix<double, 9, K> g = detail::unit_determinant_jacobian<K>(w);
-  const Eigen::Matrix<double, K, K> cov_w_n =
-      sigma_n * sigma_n * inv.template bottomRightCorner<K, K>();
-  const Eigen::Matrix<double, 9, 1> var_w = (g * cov_w_n * g.transpose()).diagonal();
-  for (int c = 0; c < 3; ++c)
-    for (int r = 0; r < 3; ++r)
-      u.soft_iron_sigma(r, c) = static_cast<Scalar>(std::sqrt(std::max(var_w(3 * c + r), 0.0)));
+  fill_uncertainty<Scalar, K>(cur, samples.size(), loss, sigma_robust, nscale, w, model,
+                              &s.uncertainty);
   return s;
 }
 
