@@ -31,6 +31,58 @@ double geometric_cost(std::span<const Vector3<Scalar>> samples, const Plane& pl,
   return cost;
 }
 
+// Kasa: |p|^2 = 2 c . p + k, linear least squares in (c, k); false when singular.
+template <typename Scalar>
+bool kasa_fit(std::span<const Vector3<Scalar>> samples, const Plane& pl, Eigen::Vector3d* k) {
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  for (const auto& x : samples) {
+    const Eigen::Vector2d p = pl.coords(x);
+    const Eigen::Vector3d row(2 * p.x(), 2 * p.y(), 1.0);
+    ata.noalias() += row * row.transpose();
+    atb += row * p.squaredNorm();
+  }
+  return detail::solve_spd<double, 3>(ata, atb, k);
+}
+
+// J^T J and J^T r of r_i = |p_i - c| - R at t = [c, R].
+template <typename Scalar>
+void circle_normal_equations(std::span<const Vector3<Scalar>> samples, const Plane& pl,
+                             const Eigen::Vector3d& t, Eigen::Matrix3d* jtj_out,
+                             Eigen::Vector3d* jtr_out) {
+  Eigen::Matrix3d& jtj = *jtj_out;
+  Eigen::Vector3d& jtr = *jtr_out;
+  jtj.setZero();
+  jtr.setZero();
+  for (const auto& x : samples) {
+    const Eigen::Vector2d d = pl.coords(x) - t.head<2>();
+    const double nd = d.norm();
+    if (!(nd > 0)) continue;
+    const Eigen::Vector3d j(-d.x() / nd, -d.y() / nd, -1.0);
+    jtj.noalias() += j * j.transpose();
+    jtr += j * (nd - t(2));
+  }
+}
+
+// How many of 36 azimuth sectors around the centre t hold a sample; adds the squared distances
+// from the plane to *out_of_plane.
+template <typename Scalar>
+int sectors_hit(std::span<const Vector3<Scalar>> samples, const Plane& pl, const Eigen::Vector3d& t,
+                double* out_of_plane) {
+  std::array<bool, 36> sector{};
+  for (const auto& x : samples) {
+    const Eigen::Vector3d d = x.template cast<double>() - pl.mean;
+    *out_of_plane += pl.a3.dot(d) * pl.a3.dot(d);
+    const Eigen::Vector2d p = pl.coords(x) - t.head<2>();
+    double az = std::atan2(p.y(), p.x()) + 3.14159265358979323846;  // [0, 2 pi]
+    int k36 = static_cast<int>(az / (2 * 3.14159265358979323846) * 36);
+    sector[static_cast<std::size_t>(k36 >= 36 ? 35 : k36)] = true;
+  }
+  int hit = 0;
+  for (bool b : sector) hit += b ? 1 : 0;
+  return hit;
+}
+
 }  // namespace
 
 template <typename Scalar>
@@ -51,16 +103,8 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
   const Plane pl{g.mean, g.axes.col(0), g.axes.col(1), g.axes.col(2), g.spread(0)};
 
   // Kasa: |p|^2 = 2 c . p + k, linear least squares in (c, k); R^2 = k + |c|^2.
-  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
-  for (const auto& x : samples) {
-    const Eigen::Vector2d p = pl.coords(x);
-    const Eigen::Vector3d row(2 * p.x(), 2 * p.y(), 1.0);
-    ata.noalias() += row * row.transpose();
-    atb += row * p.squaredNorm();
-  }
   Eigen::Vector3d k;
-  if (!detail::solve_spd<double, 3>(ata, atb, &k)) {
+  if (!kasa_fit(samples, pl, &k)) {
     s.status = FitStatus::kDegenerate;
     return s;
   }
@@ -71,16 +115,9 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
   s.status = FitStatus::kMaxIterations;
   s.stop_reason = StopReason::kMaxIterations;
   for (int it = 0; it < options.max_iterations; ++it) {
-    Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
-    for (const auto& x : samples) {
-      const Eigen::Vector2d d = pl.coords(x) - t.head<2>();
-      const double nd = d.norm();
-      if (!(nd > 0)) continue;
-      const Eigen::Vector3d j(-d.x() / nd, -d.y() / nd, -1.0);
-      jtj.noalias() += j * j.transpose();
-      jtr += j * (nd - t(2));
-    }
+    Eigen::Matrix3d jtj;
+    Eigen::Vector3d jtr;
+    circle_normal_equations(samples, pl, t, &jtj, &jtr);
     Eigen::Vector3d delta;
     s.iterations = it + 1;
     if (!detail::solve_spd<double, 3>(jtj, Eigen::Vector3d(-jtr), &delta)) {
@@ -111,18 +148,8 @@ CircleFitSummary<Scalar> fit_circle(std::span<const Vector3<Scalar>> samples,
     return s;
   }
 
-  std::array<bool, 36> sector{};
   double out_of_plane = 0;
-  for (const auto& x : samples) {
-    const Eigen::Vector3d d = x.template cast<double>() - pl.mean;
-    out_of_plane += pl.a3.dot(d) * pl.a3.dot(d);
-    const Eigen::Vector2d p = pl.coords(x) - t.head<2>();
-    double az = std::atan2(p.y(), p.x()) + 3.14159265358979323846;  // [0, 2 pi]
-    int k36 = static_cast<int>(az / (2 * 3.14159265358979323846) * 36);
-    sector[static_cast<std::size_t>(k36 >= 36 ? 35 : k36)] = true;
-  }
-  int hit = 0;
-  for (bool b : sector) hit += b ? 1 : 0;
+  const int hit = sectors_hit(samples, pl, t, &out_of_plane);
   const double n = static_cast<double>(samples.size());
   const Eigen::Vector3d centre = pl.mean + pl.scale * (t(0) * pl.a1 + t(1) * pl.a2);
   s.centre = centre.cast<Scalar>();

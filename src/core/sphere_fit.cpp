@@ -24,6 +24,79 @@ Acc<Scalar> sphere_cost(std::span<const Vector3<Scalar>> samples, const Normaliz
   return cost / 2;
 }
 
+// Linear sphere fit |x|^2 = 2 c.x + k, k = R^2 - |c|^2, normalised units: lin = [c, k].
+template <typename Scalar>
+bool linear_sphere(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                   Eigen::Matrix<Acc<Scalar>, 4, 1>* lin) {
+  using A = Acc<Scalar>;
+  Eigen::Matrix<A, 4, 4> h = Eigen::Matrix<A, 4, 4>::Zero();
+  Eigen::Matrix<A, 4, 1> g = Eigen::Matrix<A, 4, 1>::Zero();
+  for (const auto& x : samples) {
+    const Eigen::Matrix<A, 3, 1> xn = n.to_normalized(x).template cast<A>();
+    Eigen::Matrix<A, 4, 1> row;
+    row << 2 * xn, A(1);
+    h.noalias() += row * row.transpose();
+    g += row * xn.squaredNorm();
+  }
+  return detail::solve_spd<A, 4>(h, g, lin);
+}
+
+// J^T J and J^T r of the geometric residuals |x - c| - r over [c, r], normalised units.
+template <typename Scalar>
+void sphere_normal_equations(std::span<const Vector3<Scalar>> samples,
+                             const Normalization<Scalar>& n, const Vector3<Scalar>& c, Scalar r,
+                             Eigen::Matrix<Acc<Scalar>, 4, 4>* h_out,
+                             Eigen::Matrix<Acc<Scalar>, 4, 1>* g_out) {
+  using A = Acc<Scalar>;
+  Eigen::Matrix<A, 4, 4>& h = *h_out;
+  Eigen::Matrix<A, 4, 1>& g = *g_out;
+  h.setZero();
+  g.setZero();
+  for (const auto& x : samples) {
+    const Eigen::Matrix<A, 3, 1> d = (n.to_normalized(x) - c).template cast<A>();
+    const A dist = d.norm();
+    if (!(dist > 0)) continue;  // a sample exactly at the centre has no defined direction
+    Eigen::Matrix<A, 4, 1> jrow;
+    jrow << -d / dist, A(-1);
+    const A ri = dist - static_cast<A>(r);
+    h.noalias() += jrow * jrow.transpose();
+    g += jrow * ri;
+  }
+}
+
+// The Gauss-Newton step solving h delta = -g (the centre only, delta(3) = 0, with a fixed
+// radius); false when the system is singular.
+template <typename A>
+bool gauss_newton_step(const Eigen::Matrix<A, 4, 4>& h, const Eigen::Matrix<A, 4, 1>& g,
+                       bool fix_radius, Eigen::Matrix<A, 4, 1>* delta) {
+  if (fix_radius) {
+    Eigen::Matrix<A, 3, 1> d3;
+    if (!detail::solve_spd<A, 3>(h.template topLeftCorner<3, 3>(), -g.template head<3>(), &d3))
+      return false;
+    delta->template head<3>() = d3;
+    return true;
+  }
+  return detail::solve_spd<A, 4>(h, -g, delta);
+}
+
+// Halves *step (from 1) until [c, r] + step delta lowers cost, at most 30 times; true when one
+// did, with the trial point and its cost in c_try, r_try, cost_try.
+template <typename Scalar>
+bool halve_until_lower(std::span<const Vector3<Scalar>> samples, const Normalization<Scalar>& n,
+                       const Vector3<Scalar>& c, Scalar r, Acc<Scalar> cost,
+                       const Eigen::Matrix<Acc<Scalar>, 4, 1>& delta, Acc<Scalar>* step_io,
+                       Vector3<Scalar>* c_try, Scalar* r_try, Acc<Scalar>* cost_try) {
+  Acc<Scalar>& step = *step_io;
+  for (int halving = 0; halving < 30; ++halving) {
+    *c_try = c + (step * delta.template head<3>()).template cast<Scalar>();
+    *r_try = r + static_cast<Scalar>(step * delta(3));
+    *cost_try = sphere_cost(samples, n, *c_try, *r_try);
+    if (*cost_try <= cost) return true;
+    step /= 2;
+  }
+  return false;
+}
+
 }  // namespace
 
 template <typename Scalar>
@@ -45,17 +118,8 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
   }
 
   // Start: linear sphere fit |x|^2 = 2 c.x + k, k = R^2 - |c|^2, in normalised units.
-  Eigen::Matrix<A, 4, 4> h = Eigen::Matrix<A, 4, 4>::Zero();
-  Eigen::Matrix<A, 4, 1> g = Eigen::Matrix<A, 4, 1>::Zero();
-  for (const auto& x : samples) {
-    const Eigen::Matrix<A, 3, 1> xn = n.to_normalized(x).template cast<A>();
-    Eigen::Matrix<A, 4, 1> row;
-    row << 2 * xn, A(1);
-    h.noalias() += row * row.transpose();
-    g += row * xn.squaredNorm();
-  }
   Eigen::Matrix<A, 4, 1> lin;
-  if (!detail::solve_spd<A, 4>(h, g, &lin)) {
+  if (!linear_sphere(samples, n, &lin)) {
     s.status = FitStatus::kDegenerate;
     return s;
   }
@@ -69,28 +133,11 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
   s.status = FitStatus::kMaxIterations;
   s.stop_reason = StopReason::kMaxIterations;
   for (int it = 0; it < options.max_iterations; ++it) {
-    h.setZero();
-    g.setZero();
-    for (const auto& x : samples) {
-      const Eigen::Matrix<A, 3, 1> d = (n.to_normalized(x) - c).template cast<A>();
-      const A dist = d.norm();
-      if (!(dist > 0)) continue;  // a sample exactly at the centre has no defined direction
-      Eigen::Matrix<A, 4, 1> jrow;
-      jrow << -d / dist, A(-1);
-      const A ri = dist - static_cast<A>(r);
-      h.noalias() += jrow * jrow.transpose();
-      g += jrow * ri;
-    }
+    Eigen::Matrix<A, 4, 4> h;
+    Eigen::Matrix<A, 4, 1> g;
+    sphere_normal_equations(samples, n, c, r, &h, &g);
     Eigen::Matrix<A, 4, 1> delta = Eigen::Matrix<A, 4, 1>::Zero();
-    if (options.fix_radius) {
-      Eigen::Matrix<A, 3, 1> d3;
-      if (!detail::solve_spd<A, 3>(h.template topLeftCorner<3, 3>(), -g.template head<3>(), &d3)) {
-        s.status = FitStatus::kDegenerate;
-        s.stop_reason = StopReason::kSingularSystem;
-        break;
-      }
-      delta.template head<3>() = d3;
-    } else if (!detail::solve_spd<A, 4>(h, -g, &delta)) {
+    if (!gauss_newton_step<A>(h, g, options.fix_radius, &delta)) {
       s.status = FitStatus::kDegenerate;
       s.stop_reason = StopReason::kSingularSystem;
       break;
@@ -98,20 +145,11 @@ SphereFitSummary<Scalar> fit_sphere_newton(std::span<const Vector3<Scalar>> samp
     s.iterations = it + 1;
     // Halve a step that does not lower the cost (Gauss-Newton can overshoot far from the answer).
     A step = 1;
-    bool improved = false;
     Vector3<Scalar> c_try;
     Scalar r_try = r;
     A cost_try = cost;
-    for (int halving = 0; halving < 30; ++halving) {
-      c_try = c + (step * delta.template head<3>()).template cast<Scalar>();
-      r_try = r + static_cast<Scalar>(step * delta(3));
-      cost_try = sphere_cost(samples, n, c_try, r_try);
-      if (cost_try <= cost) {
-        improved = true;
-        break;
-      }
-      step /= 2;
-    }
+    const bool improved =
+        halve_until_lower(samples, n, c, r, cost, delta, &step, &c_try, &r_try, &cost_try);
     const A step_norm = step * delta.norm();
     if (improved) {
       c = c_try;
