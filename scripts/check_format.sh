@@ -26,7 +26,9 @@ fi
 files=()
 while IFS= read -r -d '' f; do
   if [ -f "$f" ]; then files+=("$f"); fi  # tracked but deleted in the work tree: nothing to check
-done < <(git ls-files -z -- '*.cpp' '*.hpp' '*.h')
+done < <(git ls-files -z -- '*.cpp' '*.hpp' '*.h' ':!src/core/geomag_coefficients.cpp')
+# Left out: src/core/geomag_coefficients.cpp, written by cmake/embed_geomag.cmake (the test
+# geomag_coefficients_up_to_date holds it byte for byte to the generator's output).
 
 # One clang-format run over all of them; it names each file that differs in its messages
 # ("FILE:LINE:COL: error: code should be clang-formatted").

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
+#include <utility>
 
 #include "magcal/io/axis_remap.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -21,6 +22,11 @@ struct InputDescription {
   std::array<std::string, 3> columns{"x", "y", "z"};
   io::AxisRemap axes;  ///< the remap applied before fitting (recorded when not the identity)
   Sensor sensor = Sensor::kMagnetometer;
+
+  InputDescription() = default;
+  InputDescription(std::string name_, std::array<std::string, 3> columns_ = {"x", "y", "z"},
+                   io::AxisRemap axes_ = {}, Sensor sensor_ = Sensor::kMagnetometer)
+      : name(std::move(name_)), columns(std::move(columns_)), axes(axes_), sensor(sensor_) {}
 };
 
 /// The calibration file's record of an accepted outcome: calibration, method, the residual and
