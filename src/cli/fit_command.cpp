@@ -321,25 +321,19 @@ int prepare(FitArgs& a, Prepared* p) {
     fmt::print(stderr,
                "magcal fit: note: --location sets a magnetic field strength; ignored for "
                "--sensor accel\n");
-  if (a.field_strength != 0) {
-    if (!(a.field_strength > 0) || !std::isfinite(a.field_strength))
-      return usage(
-          fmt::format("--field-strength must be a positive number, got {}", a.field_strength));
-    a.fit.field_strength = a.field_strength;
-  }
-  if (a.max_samples > 0 && a.max_samples < 100)
-    return usage(fmt::format(
-        "--max-samples must be 0 (keep all) or at least 100 (one per direction cell), got {}",
-        a.max_samples));
-  if (!(a.fit.forgetting_factor > 0 && a.fit.forgetting_factor <= 1))
-    return usage(
-        fmt::format("--forgetting-factor must be in (0, 1], got {}", a.fit.forgetting_factor));
+  if (a.field_strength != 0) a.fit.field_strength = a.field_strength;
+  // The fitting options are checked by the pipeline (one set of rules); flag_message names the
+  // flags.
   p->fit = a.fit.options();
   try {
     pipeline::validate(p->fit);
   } catch (const pipeline::OptionsError& e) {
     return usage(flag_message(e));
   }
+  if (a.max_samples > 0 && a.max_samples < 100)
+    return usage(fmt::format(
+        "--max-samples must be 0 (keep all) or at least 100 (one per direction cell), got {}",
+        a.max_samples));
   return -1;
 }
 

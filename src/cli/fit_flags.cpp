@@ -29,9 +29,9 @@ std::string flag_message(const pipeline::OptionsError& e) {
     case P::kFixRadiusWithoutFieldStrength:
       return "--fix-radius needs --field-strength F (the radius to hold)";
     case P::kForgettingFactorOutOfRange:
-      return fmt::format("--forgetting-factor: {}", e.what());
+      return fmt::format("--forgetting-factor must be in (0, 1], got {}", e.value());
     case P::kFieldStrengthNotPositive:
-      return fmt::format("--field-strength: {}", e.what());
+      return fmt::format("--field-strength must be a positive number, got {}", e.value());
   }
   return e.what();
 }

@@ -160,14 +160,16 @@ void validate(const FitOptions& s) {
   if (s.field_strength && !(*s.field_strength > 0 && std::isfinite(*s.field_strength)))
     throw OptionsError(
         OptionsError::Problem::kFieldStrengthNotPositive,
-        fmt::format("the field strength must be a positive number, got {}", *s.field_strength));
+        fmt::format("the field strength must be a positive number, got {}", *s.field_strength),
+        *s.field_strength);
   if (s.fix_radius && s.method == Method::kSphereNewton && !s.field_strength)
     throw OptionsError(OptionsError::Problem::kFixRadiusWithoutFieldStrength,
                        "a fixed radius needs a field strength F (the radius to hold)");
   if (!(s.forgetting_factor > 0 && s.forgetting_factor <= 1))
     throw OptionsError(
         OptionsError::Problem::kForgettingFactorOutOfRange,
-        fmt::format("the forgetting factor must be in (0, 1], got {}", s.forgetting_factor));
+        fmt::format("the forgetting factor must be in (0, 1], got {}", s.forgetting_factor),
+        s.forgetting_factor);
 }
 
 MethodRun run_method(std::span<const Eigen::Vector3d> samples, const FitOptions& s) {

@@ -36,11 +36,15 @@ class OptionsError : public std::invalid_argument {
     kForgettingFactorOutOfRange,     ///< FitOptions::forgetting_factor not in (0, 1]
     kFieldStrengthNotPositive,       ///< FitOptions::field_strength <= 0 or not finite
   };
-  OptionsError(Problem p, const std::string& what) : std::invalid_argument(what), problem_(p) {}
+  OptionsError(Problem p, const std::string& what, double value = 0)
+      : std::invalid_argument(what), problem_(p), value_(value) {}
   Problem problem() const noexcept { return problem_; }
+  /// The offending value (field strength, forgetting factor); 0 where none applies.
+  double value() const noexcept { return value_; }
 
  private:
   Problem problem_;
+  double value_;
 };
 
 /// Throws OptionsError when the options cannot work together (calibrate(), run_method() and
