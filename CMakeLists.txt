@@ -136,6 +136,8 @@ if(MAGCAL_BUILD_IO)
                      src/io/simulate.cpp
                      src/io/bounded_samples.cpp
                      src/io/timed_series.cpp
+                     src/io/stream_lines.cpp
+                     src/io/serial_capture.cpp
                      src/io/svg_plot.cpp
                      src/io/sha256.cpp
                      src/io/html_report.cpp
@@ -182,9 +184,21 @@ if(MAGCAL_BUILD_CLI)
                  src/cli/kept_columns.cpp
                  src/cli/accel_file.cpp
                  src/cli/output_paths.cpp
-                 src/cli/std_streams.cpp)
+                 src/cli/std_streams.cpp
+                 src/cli/live_command.cpp
+                 src/cli/live_port.cpp
+                 src/cli/live_session.cpp
+                 src/cli/live_screen.cpp)
+  # magcal live: ncurses for the terminal interface, libserialport for --list (the port itself is
+  # opened with POSIX termios: libserialport refuses a pseudo-terminal).
+  set(CURSES_NEED_NCURSES TRUE)
+  find_package(Curses REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(LIBSERIALPORT REQUIRED IMPORTED_TARGET libserialport)
   target_link_libraries(magcal PRIVATE magcal::pipeline magcal::io magcal::core fmt::fmt
-                                       nlohmann_json::nlohmann_json CLI11::CLI11)
+                                       nlohmann_json::nlohmann_json CLI11::CLI11
+                                       ${CURSES_LIBRARIES} PkgConfig::LIBSERIALPORT)
+  target_include_directories(magcal PRIVATE ${CURSES_INCLUDE_DIRS})
   target_compile_options(magcal PRIVATE ${MAGCAL_WARNINGS})
   target_compile_definitions(magcal PRIVATE MAGCAL_VERSION="${PROJECT_VERSION}")
 elseif(DEFINED CACHE{MAGCAL_BUILD_CLI} AND "$CACHE{MAGCAL_BUILD_CLI}" AND NOT MAGCAL_BUILD_IO)

@@ -114,7 +114,8 @@ if(MAGCAL_BUILD_IO)
     io/test_calibration_json.cpp
     io/test_atomic_file.cpp
     io/test_simulate.cpp
-    io/test_html_report.cpp)
+    io/test_html_report.cpp
+    io/test_stream_lines.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
   # The report's CSP hash (src/io/sha256.hpp, internal to magcal_io) against FIPS 180-4 vectors.
   target_include_directories(test_io PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
@@ -244,6 +245,7 @@ if(MAGCAL_BUILD_CLI)
   magcal_add_test(test_faults cli/test_faults.cpp)
   target_compile_definitions(test_faults PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_faults magcal)
+
 endif()
 
 # The build contract: an installed magcal is usable from another project through find_package.

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "shared_options.hpp"
+
 namespace magcal::cli {
 
 pipeline::FitOptions FitFlags::options() const {
@@ -58,6 +60,33 @@ std::string reason_message(const pipeline::Verdict& v, std::size_t i, Command co
   if (i >= v.reasons.size()) return "";
   if (i >= v.findings.size()) return v.reasons[i];
   return v.reasons[i] + remedy_hint(v.findings[i].remedy, command, method);
+}
+
+void add_fitting_options(CLI::App* cmd, FitFlags* flags) {
+  add_method_option(cmd, &flags->method, "Fitting method");
+  add_model_option(cmd, &flags->model);
+  add_field_strength_option(cmd, &flags->field_strength,
+                            "Scale W so that |m_cal| = F (e.g. 50 for uT, 1 for unit vectors); "
+                            "default:\ndet(W) = 1 and F in the input's units");
+  cmd->add_flag("--fix-radius", flags->fix_radius,
+                "sphere-newton: hold the radius at --field-strength instead of fitting it");
+  cmd->add_option("--max-iterations", flags->max_iterations,
+                  "Iteration limit of sphere-newton and ml (default 50 and 100)")
+      ->check(whole_number_within(0, pipeline::kMaxIterationsLimit, "0: the method's default"));
+  cmd->add_option("--tolerance", flags->tolerance,
+                  "Stop when the update norm falls below this (normalised units, about the\n"
+                  "field radius = 1; default 1e-10)");
+  cmd->add_option("--forgetting-factor", flags->forgetting_factor,
+                  "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
+      ->capture_default_str();
+}
+
+void add_robust_option(CLI::App* cmd, std::string* robust) {
+  cmd->add_option("--robust", *robust,
+                  "ml: robust loss against disturbed samples: auto (Cauchy when more than 0.5 %\n"
+                  "of the samples lie beyond 5 sigma), none, huber, cauchy")
+      ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
+      ->capture_default_str();
 }
 
 }  // namespace magcal::cli

@@ -26,6 +26,13 @@ struct FitFlags {
   pipeline::FitOptions options() const;
 };
 
+/// Registers -m, --model, -F and the fitters' tuning options (iterations, tolerance, RLS
+/// forgetting factor), in fit's --help order (fit and live).
+void add_fitting_options(CLI::App* cmd, FitFlags* flags);
+
+/// Registers --robust (fit and live).
+void add_robust_option(CLI::App* cmd, std::string* robust);
+
 /// Every method name, in the order `--compare` prints them.
 std::vector<std::string> method_names();
 

@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   magcal::cli::add_heading_command(app, &exit_code);
   magcal::cli::add_simulate_command(app, &exit_code);
   magcal::cli::add_report_command(app, &exit_code);
+  magcal::cli::add_live_command(app, &exit_code);
   magcal::cli::add_help_command(app);
   // Every write to standard output checked: a failure is exit 5 (a closed pipe stays quiet).
   return magcal::cli::finish_standard_output(parse_and_run(app, argc, argv, exit_code));

@@ -1,0 +1,172 @@
+#include "live_port.hpp"
+
+#include <fcntl.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+namespace magcal::cli {
+
+std::optional<unsigned> baud_constant(int baud) {
+  switch (baud) {
+    case 9600:
+      return B9600;
+    case 19200:
+      return B19200;
+    case 38400:
+      return B38400;
+    case 57600:
+      return B57600;
+    case 115200:
+      return B115200;
+    case 230400:
+      return B230400;
+    case 460800:
+      return B460800;
+    case 500000:
+      return B500000;
+    case 921600:
+      return B921600;
+    case 1000000:
+      return B1000000;
+    case 2000000:
+      return B2000000;
+    default:
+      return std::nullopt;
+  }
+}
+
+SerialPort::~SerialPort() {
+  close();
+}
+
+void SerialPort::close() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+bool SerialPort::open(std::string* error) {
+  close();
+  const int fd = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    *error = fmt::format("{}: cannot open: {}", path_, std::strerror(errno));
+    return false;
+  }
+  termios t{};
+  if (::tcgetattr(fd, &t) != 0) {
+    *error = fmt::format("{}: not a serial device ({}); give a port such as /dev/ttyACM0", path_,
+                         std::strerror(errno));
+    ::close(fd);
+    return false;
+  }
+  ::cfmakeraw(&t);
+  t.c_cflag |= CLOCAL | CREAD;
+  ::cfsetispeed(&t, static_cast<speed_t>(speed_));
+  ::cfsetospeed(&t, static_cast<speed_t>(speed_));
+  if (::tcsetattr(fd, TCSANOW, &t) != 0) {
+    *error = fmt::format("{}: cannot set raw mode: {}", path_, std::strerror(errno));
+    ::close(fd);
+    return false;
+  }
+  fd_ = fd;
+  return true;
+}
+
+LineSource::Read SerialPort::read(std::string* out, double) {
+  if (fd_ < 0) return Read::kGone;
+  char buf[4096];
+  bool any = false;
+  for (;;) {
+    const ssize_t n = ::read(fd_, buf, sizeof buf);
+    if (n > 0) {
+      out->append(buf, static_cast<std::size_t>(n));
+      any = true;
+      if (static_cast<std::size_t>(n) < sizeof buf) break;
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+    // 0 (a hang-up) or EIO (the USB device or the pseudo-terminal's master went away).
+    close();
+    return any ? Read::kData : Read::kGone;
+  }
+  return any ? Read::kData : Read::kNothing;
+}
+
+bool SerialPort::write(std::string_view bytes, std::string* error) {
+  if (fd_ < 0) {
+    *error = fmt::format("{}: the device is not connected", path_);
+    return false;
+  }
+  std::size_t done = 0;
+  int tries = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && (errno == EINTR || ((errno == EAGAIN || errno == EWOULDBLOCK) && ++tries < 200))) {
+      ::usleep(5000);
+      continue;
+    }
+    *error = fmt::format("{}: write failed: {}", path_, std::strerror(errno));
+    return false;
+  }
+  ::tcdrain(fd_);
+  return true;
+}
+
+LineSource::Read StdinSource::read(std::string* out, double) {
+  if (done_) return Read::kEnd;
+  char buf[4096];
+  const ssize_t n = ::read(0, buf, sizeof buf);
+  if (n > 0) {
+    out->append(buf, static_cast<std::size_t>(n));
+    return Read::kData;
+  }
+  if (n < 0 && (errno == EAGAIN || errno == EINTR)) return Read::kNothing;
+  done_ = true;
+  return Read::kEnd;
+}
+
+bool StdinSource::write(std::string_view, std::string* error) {
+  *error = "standard input is not a device: there is nothing to write the calibration to";
+  return false;
+}
+
+ReplaySource::ReplaySource(const std::string& path, double rate_hz) : rate_hz_(rate_hz) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
+  std::string line;
+  while (std::getline(in, line)) lines_.push_back(line + "\n");
+}
+
+LineSource::Read ReplaySource::read(std::string* out, double now_s) {
+  if (!start_s_) start_s_ = now_s;
+  if (next_ >= lines_.size()) return Read::kEnd;
+  // Sample lines due by now: rate_hz per second. A line is counted as a sample when it holds a
+  // digit (the parser decides what it really is).
+  const auto due = static_cast<std::size_t>((now_s - *start_s_) * rate_hz_) + 1;
+  std::size_t sent = 0;
+  while (next_ < lines_.size() && released_ < due) {
+    out->append(lines_[next_]);
+    if (lines_[next_].find_first_of("0123456789") != std::string::npos) ++released_;
+    ++next_;
+    ++sent;
+  }
+  return sent > 0 ? Read::kData : Read::kNothing;
+}
+
+bool ReplaySource::write(std::string_view, std::string* error) {
+  *error = "a replay is not a device: there is nothing to write the calibration to";
+  return false;
+}
+
+}  // namespace magcal::cli
