@@ -141,7 +141,8 @@ if(MAGCAL_BUILD_IO)
                      src/io/html_report.cpp
                      src/io/html_report_sections.cpp
                      src/io/html_report_quality.cpp
-                     src/io/html_report_view3d.cpp)
+                     src/io/html_report_view3d.cpp
+                     src/io/motioncal_packet.cpp)
   target_link_libraries(magcal_io PUBLIC magcal::core nlohmann_json::nlohmann_json Threads::Threads
                                   PRIVATE fmt::fmt OpenSSL::Crypto)
 

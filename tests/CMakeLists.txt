@@ -114,7 +114,8 @@ if(MAGCAL_BUILD_IO)
     io/test_calibration_json.cpp
     io/test_atomic_file.cpp
     io/test_simulate.cpp
-    io/test_html_report.cpp)
+    io/test_html_report.cpp
+    io/test_motioncal_packet.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
   # The report's CSP hash (src/io/sha256.hpp, internal to magcal_io) against FIPS 180-4 vectors.
   target_include_directories(test_io PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
