@@ -189,7 +189,8 @@ if(MAGCAL_BUILD_CLI)
                  src/cli/live_command.cpp
                  src/cli/live_port.cpp
                  src/cli/live_session.cpp
-                 src/cli/live_screen.cpp)
+                 src/cli/live_screen.cpp
+                 src/cli/live_device.cpp)
   # magcal live: ncurses for the terminal interface, libserialport for --list (the port itself is
   # opened with POSIX termios: libserialport refuses a pseudo-terminal).
   set(CURSES_NEED_NCURSES TRUE)

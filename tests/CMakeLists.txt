@@ -247,6 +247,11 @@ if(MAGCAL_BUILD_CLI)
   target_compile_definitions(test_faults PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_faults magcal)
 
+  # magcal live against a real pseudo-terminal and a real tmux (tests/cli/test_live.cpp).
+  magcal_add_test(test_live cli/test_live.cpp)
+  target_compile_definitions(test_live PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_link_libraries(test_live PRIVATE magcal::core nlohmann_json::nlohmann_json util)
+  add_dependencies(test_live magcal)
 endif()
 
 # The build contract: an installed magcal is usable from another project through find_package.

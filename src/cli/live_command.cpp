@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "fit_flags.hpp"
 #include "input_hints.hpp"
+#include "live_device.hpp"
 #include "live_port.hpp"
 #include "live_screen.hpp"
 #include "live_session.hpp"
@@ -144,6 +145,39 @@ Finish finish(const LiveSession& session, const LiveArgs& a) {
   return f;
 }
 
+// w: the final fit of every sample written to the board as MotionCal's packet; the board's
+// Cal1:/Cal2: echo is checked as it arrives (LiveSession::echo).
+std::string write_to_device(LineSource& source, LiveSession& session, const LiveArgs& a,
+                            double now) {
+  if (!source.writable())
+    return a.port == "-" || !a.replay.empty()
+               ? "nothing to write to: the input is not a serial device"
+               : fmt::format("not written to the device: {} is not connected", a.port);
+  if (session.samples().empty()) return "not written to the device: no samples yet";
+  const auto ut = ut_per_unit(session.units());
+  if (!ut)
+    return fmt::format(
+        "not written to the device: the samples' units are {}; the board needs uT: pass --units "
+        "(nT, uT, mT, T, gauss, mG) for CSV or bare lines",
+        session.units().empty() ? "unknown" : session.units());
+  const pipeline::Outcome out = session.final_fit();
+  if (!out.accepted())
+    return fmt::format("not written to the device: the fit is refused ({}): {}",
+                       pipeline::to_string(out.refusal.kind), out.refusal.message);
+  if (out.verdict.rating == pipeline::Verdict::Rating::kPoor && !a.accept_poor)
+    return "not written to the device: the verdict is poor (pass --accept-poor to write it anyway)";
+  const DeviceWrite d = device_write(out.calibration(), *ut);
+  std::string error;
+  if (!source.write(
+          std::string_view(reinterpret_cast<const char*>(d.packet.data()), d.packet.size()),
+          &error))
+    return fmt::format("not written to the device: {}", error);
+  session.expect_echo(d.cal1, d.cal2, now);
+  return fmt::format(
+      "calibration of {} samples written to the device ({} bytes, MotionCal's packet)",
+      session.samples().size(), d.packet.size());
+}
+
 std::unique_ptr<LineSource> make_source(const LiveArgs& a, std::string* error) {
   if (!a.replay.empty()) {
     try {
@@ -223,6 +257,8 @@ int run_loop(LiveArgs& a, LineSource& source, LiveSession& session, LiveScreen* 
       if (k == 's' || k == 'S') {
         const Finish f = finish(session, a);
         st.message = f.message;
+      } else if (k == 'w' || k == 'W') {
+        st.message = write_to_device(source, session, a, t);
       } else if (k == 'r' || k == 'R') {
         session.reset();
         st.message = fmt::format("reset ({}): every sample forgotten", ++resets);

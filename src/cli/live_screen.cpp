@@ -2,7 +2,9 @@
 
 #include <curses.h>
 #include <fmt/format.h>
+#include <unistd.h>
 
+#include <cstdio>
 #include <string_view>
 
 #include "coverage_report.hpp"
@@ -37,7 +39,11 @@ std::vector<std::string> wrap(std::string_view text, int width) {
 }  // namespace
 
 LiveScreen::LiveScreen() {
-  initscr();
+  // Straight to the terminal's descriptor: the program's stdout is a checked stream
+  // (std_streams.hpp) that ncurses need not go through.
+  out_ = ::fdopen(::dup(STDOUT_FILENO), "w");
+  screen_ = newterm(nullptr, out_ != nullptr ? out_ : stdout, stdin);
+  set_term(screen_);
   cbreak();
   noecho();
   nodelay(stdscr, TRUE);
@@ -74,8 +80,7 @@ void LiveScreen::draw(const LiveSession& s, const ScreenState& st, double now_s)
   // The map: the +Z hemisphere is the first three bands, the -Z hemisphere the last three.
   const std::string map = coverage_map_text(s.coverage(), "  ");
   int y = 3;
-  put(y++, 0,
-      fmt::format("coverage {:.0f} % (100 equal-area cells, # reached)", s.coverage().percent()));
+  put(y++, 0, fmt::format("coverage {:.0f} % of 100 cells (# reached)", s.coverage().percent()));
   int band = 0;
   std::size_t pos = 0;
   while (pos < map.size()) {
@@ -87,7 +92,7 @@ void LiveScreen::draw(const LiveSession& s, const ScreenState& st, double now_s)
     ++band;
   }
 
-  const int x = 42;
+  const int x = 46;
   int r = 3;
   if (!out) {
     put(r++, x, "calibration: waiting for the first fit");
@@ -101,11 +106,11 @@ void LiveScreen::draw(const LiveSession& s, const ScreenState& st, double now_s)
         fmt::format("calibration ({}, {})", pipeline::to_string(out->run.method),
                     core::to_string(c.model)));
     put(r++, x,
-        fmt::format("b  [{:9.4g} {:9.4g} {:9.4g} ]{}", c.hard_iron.x(), c.hard_iron.y(),
+        fmt::format("b  [{:10.5g} {:10.5g} {:10.5g} ]{}", c.hard_iron.x(), c.hard_iron.y(),
                     c.hard_iron.z(), u));
     for (int i = 0; i < 3; ++i)
       put(r++, x,
-          fmt::format("{}  [{:9.5f} {:9.5f} {:9.5f} ]", i == 0 ? "W" : " ", c.soft_iron(i, 0),
+          fmt::format("{}  [{:10.5f} {:10.5f} {:10.5f} ]", i == 0 ? "W" : " ", c.soft_iron(i, 0),
                       c.soft_iron(i, 1), c.soft_iron(i, 2)));
     put(r++, x, fmt::format("F  {:.5g}{}", c.field_strength, u));
     put(r++, x, fmt::format("residual {:.3f} % of F", out->residuals.rms_percent));
@@ -133,11 +138,19 @@ void LiveScreen::draw(const LiveSession& s, const ScreenState& st, double now_s)
        wrap(fmt::format("next: {}", garbage.empty() ? s.turn_hint() : garbage), COLS - 1))
     put(y++, 0, l, hint_attr);
   if (const auto& e = s.echo()) {
-    put(y++, 0,
-        e->confirmed() ? "device: calibration confirmed by its Cal1:/Cal2: echo"
-                       : fmt::format("device: waiting for its Cal1:/Cal2: echo ({}{})",
-                                     e->cal1_ok ? "Cal1 ok" : "Cal1 pending",
-                                     e->cal2_ok ? ", Cal2 ok" : ", Cal2 pending"));
+    if (e->confirmed())
+      put(y++, 0, "device: calibration confirmed by its Cal1:/Cal2: echo", A_BOLD);
+    else if (now_s - e->sent_at_s > 5)
+      put(y++, 0,
+          fmt::format("device: no matching Cal1:/Cal2: echo within 5 s ({}, {}): does the sketch "
+                      "read calibrations (Adafruit's calibration example does)?",
+                      e->cal1_ok ? "Cal1 ok" : "Cal1 missing or different",
+                      e->cal2_ok ? "Cal2 ok" : "Cal2 missing or different"));
+    else
+      put(y++, 0,
+          fmt::format("device: waiting for its Cal1:/Cal2: echo ({}, {})",
+                      e->cal1_ok ? "Cal1 ok" : "Cal1 pending",
+                      e->cal2_ok ? "Cal2 ok" : "Cal2 pending"));
   }
   if (!st.message.empty())
     for (const auto& l : wrap(st.message, COLS - 1)) put(y++, 0, l);

@@ -3,9 +3,12 @@
 // verdict, samples per second, the hint of what to turn next, and the keys.
 #pragma once
 
+#include <cstdio>
 #include <string>
 
 #include "live_session.hpp"
+
+struct screen;  // ncurses' SCREEN
 
 namespace magcal::cli {
 
@@ -29,6 +32,10 @@ class LiveScreen {
   /// A key pressed since the last call, or -1.
   int key();
   void draw(const LiveSession& session, const ScreenState& state, double now_s);
+
+ private:
+  std::FILE* out_ = nullptr;
+  ::screen* screen_ = nullptr;  // ncurses' SCREEN
 };
 
 }  // namespace magcal::cli

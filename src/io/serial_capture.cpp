@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <limits>
 
@@ -13,6 +14,10 @@
 namespace magcal::io {
 
 LogSamples read_serial_capture(const std::string& path, const StreamOptions& options) {
+  if (path == "-") {
+    std::string text((std::istreambuf_iterator<char>(std::cin)), std::istreambuf_iterator<char>());
+    return read_serial_capture_text(text, "<stdin>", options);
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in)
     throw InputError(InputErrorKind::kCannotOpen, path, 0, 0,

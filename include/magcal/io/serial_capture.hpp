@@ -14,7 +14,7 @@
 
 namespace magcal::io {
 
-/// Reads the capture at `path`: one sample per `Raw:` (or `Uni:`) line, in uT (0.1 uT per
+/// Reads the capture at `path` ("-": standard input, named "<stdin>"): one sample per `Raw:` (or `Uni:`) line, in uT (0.1 uT per
 /// `Raw:` count); the accelerometer (m/s^2) and gyroscope (rad/s) of the same lines. Lines of
 /// the other kind, `Cal1:`/`Cal2:` lines and other text are skipped; a malformed sample line (a
 /// line cut off where the capture started or the port dropped bytes) is skipped with a warning
