@@ -126,6 +126,9 @@ if(MAGCAL_BUILD_IO)
 
   magcal_add_library(io
                      src/io/sample_reader.cpp
+                     src/io/log_samples.cpp
+                     src/io/ulog_reader.cpp
+                     src/io/read_input.cpp
                      src/io/text_fields.cpp
                      src/io/header_columns.cpp
                      src/io/axis_remap.cpp

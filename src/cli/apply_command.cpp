@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "input_options.hpp"
 #include "kept_columns.hpp"
+#include "load_samples.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/input_error.hpp"
@@ -77,7 +78,8 @@ int run_apply(const ApplyArgs& a) {
       file.emplace(a.output);
       out = file->stream();
     }
-    io::SampleReader reader(a.in.file, ro);
+    io::InputReader reader(a.in.file, ro);
+    print_input_warnings("apply", reader, true);
     io::Row row;
     bool header = false;
     double norm_sum = 0;

@@ -19,6 +19,7 @@
 #include "geomag_options.hpp"
 #include "input_hints.hpp"
 #include "input_options.hpp"
+#include "load_samples.hpp"
 #include "magcal/core/alignment.hpp"
 #include "magcal/core/coverage.hpp"
 #include "magcal/io/atomic_file.hpp"
@@ -181,7 +182,8 @@ std::vector<Eigen::Vector3d> read_accelerometer(const FitArgs& a, io::ReaderOpti
   ro.axes = io::AxisRemap{};
   ro.accel_axes = axes;
   ro.accel_columns = a.accel_columns;
-  io::SampleReader reader(a.in.file, ro);
+  io::InputReader reader(a.in.file, ro);
+  print_input_warnings("fit", reader, a.quiet);
   std::vector<Eigen::Vector3d> out;
   io::Row row;
   bool first = true, has_accel = false;
@@ -207,7 +209,8 @@ std::vector<Eigen::Vector3d> read_accelerometer(const FitArgs& a, io::ReaderOpti
 std::vector<Eigen::Vector3d> read_both(const FitArgs& a, io::ReaderOptions ro,
                                        std::vector<Eigen::Vector3d>* accel, io::ReaderInfo* info) {
   ro.accel_columns = a.accel_columns;
-  io::SampleReader reader(a.in.file, ro);
+  io::InputReader reader(a.in.file, ro);
+  print_input_warnings("fit", reader, a.quiet);
   std::vector<Eigen::Vector3d> mag;
   io::Row row;
   while (reader.next(row)) {
@@ -364,7 +367,8 @@ struct FitInput {
 // Streamed: the rows of --rows only, at most --max-samples of them kept (a coverage-balanced
 // selection beyond that), the streaming methods updated on every row.
 void read_streamed(const FitArgs& a, const Prepared& p, FitInput* in) {
-  io::SampleReader reader(a.in.file, p.reader);
+  io::InputReader reader(a.in.file, p.reader);
+  print_input_warnings("fit", reader, a.quiet);
   io::BoundedSampleSet set(a.max_samples);
   pipeline::StreamingFit stream(p.fit);
   io::Row row;
@@ -405,7 +409,8 @@ void read_input(const FitArgs& a, const Prepared& p, FitInput* in) {
     select_rows(a.rows, in->range, &in->samples, &in->accel);
   } else if (a.max_samples == 0 && a.rows.empty()) {
     // Every row, in one bulk read (split over the cores for a regular file).
-    io::SampleReader reader(a.in.file, p.reader);
+    io::InputReader reader(a.in.file, p.reader);
+    print_input_warnings("fit", reader, a.quiet);
     reader.read_all(&in->samples);
     in->info = reader.info();
     in->columns = in->info.mag_column_names;

@@ -17,6 +17,7 @@
 #include "input_hints.hpp"
 #include "input_options.hpp"
 #include "kept_columns.hpp"
+#include "load_samples.hpp"
 #include "magcal/core/heading.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
@@ -170,7 +171,7 @@ int load_accel_file(const HeadingArgs& a, HeadingSetup* s) {
 
 // The CSV header, after a notice on standard error when the input has no accelerometer.
 // `prefix`: the kept and interpolated columns' names, each followed by a comma.
-void print_heading_header(std::FILE* out, const io::SampleReader& reader, bool accel,
+void print_heading_header(std::FILE* out, const io::InputReader& reader, bool accel,
                           bool declination, const std::string& prefix) {
   if (!accel)
     fmt::print(stderr,
@@ -209,7 +210,8 @@ void print_heading_row(std::FILE* out, const core::Heading& h, bool accel,
 // throws on unreadable input or a failed write.
 HeadingCounts write_headings(const HeadingArgs& a, const HeadingSetup& s, std::FILE* out) {
   HeadingCounts counts;
-  io::SampleReader reader(a.in.file, s.ro);
+  io::InputReader reader(a.in.file, s.ro);
+  print_input_warnings("heading", reader, a.quiet);
   io::Row row;
   KeptColumns kept(a.keep_columns);
   std::optional<AccelByTime> by_time;

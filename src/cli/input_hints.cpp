@@ -22,6 +22,10 @@ std::string_view flag_hint(io::InputErrorKind kind) {
       return " (in --columns)";
     case K::kBadAccelColumns:
       return " (in --accel-columns)";
+    case K::kAmbiguousSeries:
+      return "\n  choose one with `--topic NAME --instance N`";
+    case K::kBadLog:
+    case K::kUnsupportedFormat:
     case K::kOther:
     case K::kCannotOpen:
     case K::kReadFailed:

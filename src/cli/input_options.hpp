@@ -1,10 +1,11 @@
 // The input options every subcommand that reads samples shares: FILE, --columns, --axes,
-// --skip-bad-rows.
+// --skip-bad-rows, and for a log (PX4 ULog, ...) --topic and --instance.
 #pragma once
 
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -18,6 +19,8 @@ struct InputArgs {
   std::string columns;
   std::string axes;
   bool skip_bad_rows = false;
+  std::string topic;                 ///< a log's magnetometer topic ("" = the reader's choice)
+  std::optional<unsigned> instance;  ///< its instance (ULog multi_id)
 
   /// The reader's options. Throws std::invalid_argument (a usage error, its message naming the
   /// flag) for a malformed --columns or --axes, or when the input is standard input and that is a
@@ -32,6 +35,8 @@ struct InputArgs {
     ro.columns = columns;
     ro.skip_bad_rows = skip_bad_rows;
     if (!axes.empty()) ro.axes = parse_axes("--axes", axes);
+    ro.log.topic = topic;
+    ro.log.instance = instance;
     return ro;
   }
 
@@ -50,6 +55,13 @@ inline void add_input_options(CLI::App* cmd, InputArgs* a) {
                   "records the remap, and 'apply' and 'heading' repeat it.");
   cmd->add_flag("--skip-bad-rows", a->skip_bad_rows,
                 "Skip and count unreadable rows instead of stopping at the first");
+  cmd->add_option("--topic", a->topic,
+                  "A log's magnetometer topic: sensor_mag (raw), vehicle_magnetometer or\n"
+                  "sensor_combined (PX4 ULog); needed when the log holds several");
+  cmd->add_option("--instance", a->instance,
+                  "The instance of that topic (ULog multi_id, 0 = the first); needed when\n"
+                  "the log holds several")
+      ->check(CLI::Range(0, 255));
 }
 
 }  // namespace magcal::cli

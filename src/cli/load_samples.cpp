@@ -5,18 +5,51 @@
 #include <numeric>
 #include <utility>
 
+#include <fmt/format.h>
+
 #include "magcal/io/bounded_samples.hpp"
 
 namespace magcal::cli {
 
+void print_input_warnings(std::string_view command, const io::InputReader& reader, bool quiet) {
+  const io::LogSamples* log = reader.log();
+  if (log == nullptr) return;
+  if (!quiet)
+    fmt::print(stderr, "magcal {}: note: {} is a {}: magnetometer {} ({} samples, {}, {} frame)\n",
+               command, reader.name(),
+               log->format == io::InputFormat::kUlog ? "PX4 ULog" : io::to_string(log->format),
+               log->mag.source, log->mag.values.size(), log->mag_units.value_or("unit unknown"),
+               log->mag_frame.value_or("unknown"));
+  for (const std::string& w : log->warnings)
+    fmt::print(stderr, "magcal {}: warning: {}\n", command, w);
+}
+
+namespace {
+
+/// What a log adds to the samples: format, unit, frame, gyroscope, times.
+void take_log_info(const io::InputReader& reader, LoadedSamples* out) {
+  out->format = reader.format();
+  const io::LogSamples* log = reader.log();
+  if (log == nullptr) return;
+  out->units = log->mag_units;
+  out->frame = log->mag_frame;
+  out->gyro = log->gyro;
+  out->time_s = log->mag.time_s;
+}
+
+}  // namespace
+
 LoadedSamples load_samples(const std::string& path, io::ReaderOptions options,
-                           std::vector<io::ExtraColumn> extra) {
+                           std::vector<io::ExtraColumn> extra, std::string_view command,
+                           bool quiet) {
   options.extra_columns = std::move(extra);
-  io::SampleReader reader(path, std::move(options));
+  io::InputReader reader(path, std::move(options));
+  print_input_warnings(command, reader, quiet);
   LoadedSamples out;
   reader.read_all(&out.mag, &out.accel, &out.lines, 0, &out.extra);
   out.info = reader.info();
   out.name = reader.name();
+  take_log_info(reader, &out);
   return out;
 }
 
@@ -45,10 +78,12 @@ void put(std::vector<T>* v, std::size_t slot, T value) {
 
 BoundedLoad load_samples_bounded(const std::string& path, io::ReaderOptions options,
                                  std::vector<io::ExtraColumn> extra, std::size_t max_samples,
-                                 const std::function<void(const Eigen::Vector3d&)>& each_row) {
+                                 const std::function<void(const Eigen::Vector3d&)>& each_row,
+                                 std::string_view command, bool quiet) {
   const std::size_t n_extra = extra.size();
   options.extra_columns = std::move(extra);
-  io::SampleReader reader(path, std::move(options));
+  io::InputReader reader(path, std::move(options));
+  print_input_warnings(command, reader, quiet);
   io::BoundedSampleSet set(max_samples);
   BoundedLoad out;
   LoadedSamples& s = out.samples;
@@ -66,6 +101,7 @@ BoundedLoad load_samples_bounded(const std::string& path, io::ReaderOptions opti
   }
   s.info = reader.info();
   s.name = reader.name();
+  take_log_info(reader, &s);
   out.rows_read = set.seen();
   out.thinned = set.thinned();
   out.rows = set.rows();

@@ -9,6 +9,11 @@
 #include <string>
 #include <vector>
 
+#include <optional>
+#include <string_view>
+
+#include "magcal/io/log_samples.hpp"
+#include "magcal/io/read_input.hpp"
 #include "magcal/io/sample_reader.hpp"
 
 namespace magcal::cli {
@@ -22,13 +27,26 @@ struct LoadedSamples {
   std::vector<std::vector<double>> extra;
   io::ReaderInfo info;
   std::string name;  ///< the input as messages name it ("<stdin>" for standard input)
+  io::InputFormat format = io::InputFormat::kDelimitedText;
+  /// The magnetometer's unit and frame when the format fixes them (a log: io::LogSamples).
+  std::optional<std::string> units, frame;
+  /// A log's series as read, before any selection (empty for delimited text): the gyroscope
+  /// (rad/s) and each magnetometer sample's time in seconds.
+  io::LogSeries gyro;
+  std::vector<double> time_s;
 };
 
-/// Reads every row of `path` ("-" = standard input), with the extra columns `extra` (in place
-/// of options.extra_columns). Throws io::InputError for bad input and std::invalid_argument for
-/// malformed options, as io::SampleReader does.
+/// Prints a log reader's warnings on standard error ("magcal COMMAND: warning: ..."), and unless
+/// `quiet` a note of what was read from a log (topic, unit, frame).
+void print_input_warnings(std::string_view command, const io::InputReader& reader, bool quiet);
+
+/// Reads every row of `path` ("-" = standard input, any format io::InputReader reads), with the
+/// extra columns `extra` (in place of options.extra_columns); prints the reader's warnings. Throws
+/// io::InputError for bad input and std::invalid_argument for malformed options, as
+/// io::SampleReader does.
 LoadedSamples load_samples(const std::string& path, io::ReaderOptions options,
-                           std::vector<io::ExtraColumn> extra = {});
+                           std::vector<io::ExtraColumn> extra = {},
+                           std::string_view command = "report", bool quiet = false);
 
 /// load_samples in bounded memory (`magcal report --max-samples N`, as `magcal fit` has it):
 /// the magnetometer samples go through an io::BoundedSampleSet of capacity max_samples (every row
@@ -43,6 +61,7 @@ struct BoundedLoad {
 };
 BoundedLoad load_samples_bounded(const std::string& path, io::ReaderOptions options,
                                  std::vector<io::ExtraColumn> extra, std::size_t max_samples,
-                                 const std::function<void(const Eigen::Vector3d&)>& each_row = {});
+                                 const std::function<void(const Eigen::Vector3d&)>& each_row = {},
+                                 std::string_view command = "report", bool quiet = false);
 
 }  // namespace magcal::cli

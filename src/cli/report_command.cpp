@@ -172,14 +172,16 @@ LoadedSamples read_samples(const ReportArgs& a, const io::ReaderOptions& ro, boo
   extra[1].names = names(a.truth_column, {"heading_deg"});
   extra[1].label = "truth heading";
   try {
-    if (a.max_samples == 0) return load_samples(a.in.file, ro, std::move(extra));
+    if (a.max_samples == 0) return load_samples(a.in.file, ro, std::move(extra), "report", a.quiet);
     std::optional<pipeline::StreamingFit> stream;
     if (fit) stream.emplace(a.fit.options());
     const bool streaming = stream && stream->active();
-    BoundedLoad b = load_samples_bounded(a.in.file, ro, std::move(extra), a.max_samples,
-                                         [&](const Eigen::Vector3d& x) {
-                                           if (streaming) stream->update(x);
-                                         });
+    BoundedLoad b = load_samples_bounded(
+        a.in.file, ro, std::move(extra), a.max_samples,
+        [&](const Eigen::Vector3d& x) {
+          if (streaming) stream->update(x);
+        },
+        "report", a.quiet);
     sel->rows_read = b.rows_read;
     if (b.thinned) sel->rows = std::move(b.rows);
     if (streaming) sel->streamed = stream->result();

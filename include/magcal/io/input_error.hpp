@@ -33,6 +33,10 @@ enum class InputErrorKind {
   kBadAccelColumns,     ///< the same for ReaderOptions::accel_columns
   kMissingExtraColumn,  ///< a required ReaderOptions::extra_columns entry is not in the file
   kBadRow,              ///< a data row: too few fields, or a field that is not a finite number
+  kBadLog,              ///< a binary log (ULog, DataFlash) that is malformed at a byte offset
+  kAmbiguousSeries,     ///< a log holds several magnetometer series (topics or instances) and
+                        ///< none was chosen, or the one chosen is not in the log (LogSelection)
+  kUnsupportedFormat,   ///< a format detected by content that this build cannot read
 };
 
 /// "cannot_open", "bad_row", ... (the enumerator's name in snake case, without the k).
@@ -62,6 +66,12 @@ inline const char* to_string(InputErrorKind kind) noexcept {
       return "missing_extra_column";
     case InputErrorKind::kBadRow:
       return "bad_row";
+    case InputErrorKind::kBadLog:
+      return "bad_log";
+    case InputErrorKind::kAmbiguousSeries:
+      return "ambiguous_series";
+    case InputErrorKind::kUnsupportedFormat:
+      return "unsupported_format";
   }
   return "other";
 }

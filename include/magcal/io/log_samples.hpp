@@ -72,6 +72,17 @@ struct LogSamples {
   std::vector<std::string> warnings;
 };
 
+/// Which series of a log to read, when it holds several (`--topic`, `--instance` on the command
+/// line). Each reader documents the names it takes; a choice the log does not hold is an
+/// InputError listing what it does hold.
+struct LogSelection {
+  /// The topic or message name ("sensor_mag", "vehicle_magnetometer", "MAG"); "" = the reader's
+  /// default order, an InputError (kind kAmbiguousSeries) where that is not unique.
+  std::string topic;
+  /// The instance (ULog multi_id, DataFlash instance field); nullopt = the only one there is.
+  std::optional<unsigned> instance;
+};
+
 /// The format of an input from its first bytes (up to 4096 of them; fewer at a short file).
 /// Anything that is neither a ULog, a DataFlash log nor a capture with `Raw:`/`Uni:` lines is
 /// kDelimitedText, whose reader then says what is wrong with it.

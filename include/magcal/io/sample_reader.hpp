@@ -22,6 +22,7 @@
 
 #include "magcal/io/axis_remap.hpp"
 #include "magcal/io/input_error.hpp"
+#include "magcal/io/log_samples.hpp"
 
 namespace magcal::io {
 
@@ -65,6 +66,9 @@ struct ReaderOptions {
   std::vector<ExtraColumn> extra_columns;
   /// Read chunk size in bytes (the buffer grows for longer lines). Tests use tiny values.
   std::size_t buffer_size = std::size_t{1} << 20;
+  /// For a log read through InputReader (magcal/io/read_input.hpp): which topic and instance.
+  /// SampleReader does not use it.
+  LogSelection log;
 };
 
 /// Where a requested extra column was found.
