@@ -136,12 +136,13 @@ LineSource::Read StdinSource::read(std::string* out, double) {
   return Read::kEnd;
 }
 
-bool StdinSource::write(std::string_view, std::string* error) {
-  *error = "standard input is not a device: there is nothing to write the calibration to";
+bool NonDeviceSource::write(std::string_view, std::string* error) {
+  *error = fmt::format("{} is not a device: there is nothing to write the calibration to", what_);
   return false;
 }
 
-ReplaySource::ReplaySource(const std::string& path, double rate_hz) : rate_hz_(rate_hz) {
+ReplaySource::ReplaySource(const std::string& path, double rate_hz)
+    : NonDeviceSource("a replay"), rate_hz_(rate_hz) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
   std::string line;
@@ -162,11 +163,6 @@ LineSource::Read ReplaySource::read(std::string* out, double now_s) {
     ++sent;
   }
   return sent > 0 ? Read::kData : Read::kNothing;
-}
-
-bool ReplaySource::write(std::string_view, std::string* error) {
-  *error = "a replay is not a device: there is nothing to write the calibration to";
-  return false;
 }
 
 }  // namespace magcal::cli

@@ -52,15 +52,28 @@ class SerialPort : public LineSource {
   int fd_ = -1;
 };
 
-/// Standard input (a pipe or a file); its end ends the session.
-class StdinSource : public LineSource {
+/// A source that is not a device: nothing to reopen and nothing to write the calibration to.
+class NonDeviceSource : public LineSource {
  public:
-  int fd() const override { return done_ ? -1 : 0; }
-  Read read(std::string* out, double now_s) override;
   bool open(std::string*) override { return true; }
   bool write(std::string_view, std::string* error) override;
   bool reconnects() const override { return false; }
   bool writable() const override { return false; }
+
+ protected:
+  /// `what`: the source in the message of write(), "standard input", "a replay".
+  explicit NonDeviceSource(const char* what) : what_(what) {}
+
+ private:
+  const char* what_;
+};
+
+/// Standard input (a pipe or a file); its end ends the session.
+class StdinSource : public NonDeviceSource {
+ public:
+  StdinSource() : NonDeviceSource("standard input") {}
+  int fd() const override { return done_ ? -1 : 0; }
+  Read read(std::string* out, double now_s) override;
 
  private:
   bool done_ = false;
@@ -68,16 +81,12 @@ class StdinSource : public LineSource {
 
 /// A recording's lines, released at `rate_hz` sample lines per second (other lines go with the
 /// next sample line), from the time the first read() is made.
-class ReplaySource : public LineSource {
+class ReplaySource : public NonDeviceSource {
  public:
   /// Throws std::runtime_error when the file cannot be read.
   ReplaySource(const std::string& path, double rate_hz);
   int fd() const override { return -1; }
   Read read(std::string* out, double now_s) override;
-  bool open(std::string*) override { return true; }
-  bool write(std::string_view, std::string* error) override;
-  bool reconnects() const override { return false; }
-  bool writable() const override { return false; }
 
  private:
   std::vector<std::string> lines_;

@@ -18,6 +18,7 @@
 #include <utility>
 
 #include "magcal/io/input_error.hpp"
+#include "magcal/io/serial_capture.hpp"
 #include "magcal/io/timed_series.hpp"
 #include "magcal/io/ulog_reader.hpp"
 
@@ -93,9 +94,7 @@ LogSamples read_log(const std::string& path, InputFormat format, const LogSelect
                        "this is an ArduPilot DataFlash log (.BIN), which this build cannot read "
                        "yet; export its MAG messages to CSV (e.g. with mavlogdump) and read that");
     case InputFormat::kSerialCapture:
-      throw InputError(InputErrorKind::kUnsupportedFormat, display(path), 0, 0,
-                       "this is a serial capture (MotionCal 'Raw:' or Adafruit 'Uni:' lines), "
-                       "which this build cannot read as a log yet");
+      return read_serial_capture(path);
     case InputFormat::kDelimitedText:
       break;
   }
@@ -254,10 +253,7 @@ InputReader::InputReader(const std::string& path, ReaderOptions options)
     : impl_(std::make_unique<Impl>()) {
   impl_->name = display(path);
   impl_->format = detect_file_format(path);
-  // Serial captures are read by the delimited-text reader until their own reader is plugged in
-  // (it finds the magnetometer of a 'Raw:' line with --columns 7,8,9).
-  if (impl_->format == InputFormat::kDelimitedText ||
-      impl_->format == InputFormat::kSerialCapture) {
+  if (impl_->format == InputFormat::kDelimitedText) {
     impl_->text.emplace(path, std::move(options));
     return;
   }

@@ -7,7 +7,6 @@
 #include <fstream>
 #include <iostream>
 #include <iterator>
-#include <limits>
 
 #include "magcal/io/input_error.hpp"
 
@@ -36,24 +35,26 @@ LogSamples read_serial_capture_text(std::string_view text, const std::string& na
   std::size_t bad = 0, first_bad_line = 0, line_no = 0;
   std::string first_problem;
   std::size_t pos = 0;
-  const double no_time = std::numeric_limits<double>::quiet_NaN();
   while (pos < text.size()) {
     const std::size_t end = std::min(text.find('\n', pos), text.size());
     ++line_no;
     const StreamLine l = parser.parse(text.substr(pos, end - pos));
     if (l.kind == LineKind::kSample && (parser.format() == StreamFormat::kMotionCalRaw ||
                                         parser.format() == StreamFormat::kAdafruitUni)) {
+      // No clock in the lines: the sample's index stands for its time (the accelerometer and
+      // gyroscope of a line then pair with its magnetometer exactly).
+      const auto index = static_cast<double>(out.mag.values.size());
       out.mag.values.push_back(l.mag);
-      out.mag.time_s.push_back(no_time);
+      out.mag.time_s.push_back(index);
       out.mag.byte_offsets.push_back(pos);
       if (l.accel) {
         out.accel.values.push_back(*l.accel);
-        out.accel.time_s.push_back(no_time);
+        out.accel.time_s.push_back(index);
         out.accel.byte_offsets.push_back(pos);
       }
       if (l.gyro) {
         out.gyro.values.push_back(*l.gyro);
-        out.gyro.time_s.push_back(no_time);
+        out.gyro.time_s.push_back(index);
         out.gyro.byte_offsets.push_back(pos);
       }
     } else if (l.kind == LineKind::kBadSample) {

@@ -270,6 +270,14 @@ TEST_F(Live, RealRateWithUnplugEqualsFitOnTheRowsSent) {
   const auto live_json = read_json(dir_ / "live.json");
   expect_same_calibration(live_json, read_json(dir_ / "fit.json"));
   EXPECT_EQ(live_json["units"], "uT");
+  // magcal fit on the capture of what was sent (the serial-capture reader, the same line parser).
+  std::string capture;
+  for (std::size_t i = 0; i < rec.counts.size(); ++i) capture += rec.lines(i);
+  write_file(dir_ / "capture.txt", capture);
+  const auto fit_capture = run("fit '" + (dir_ / "capture.txt").string() + "' --accept-poor -o '" +
+                               (dir_ / "fit_capture.json").string() + "'");
+  ASSERT_EQ(fit_capture.code, 0) << fit_capture.err;
+  expect_same_calibration(live_json, read_json(dir_ / "fit_capture.json"));
   // The JSON printed at the end is the file written.
   EXPECT_EQ(nlohmann::json::parse(live.out()), live_json);
   // The fit recovers the truth (0.3 uT noise, 1000 samples).

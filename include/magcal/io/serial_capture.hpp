@@ -14,11 +14,13 @@
 
 namespace magcal::io {
 
-/// Reads the capture at `path` ("-": standard input, named "<stdin>"): one sample per `Raw:` (or `Uni:`) line, in uT (0.1 uT per
-/// `Raw:` count); the accelerometer (m/s^2) and gyroscope (rad/s) of the same lines. Lines of
-/// the other kind, `Cal1:`/`Cal2:` lines and other text are skipped; a malformed sample line (a
-/// line cut off where the capture started or the port dropped bytes) is skipped with a warning
-/// that names its line and the count. The captures carry no times: time_s is NaN. Throws
+/// Reads the capture at `path` ("-": standard input, named "<stdin>"): one sample per `Raw:` (or
+/// `Uni:`) line, in uT (0.1 uT per `Raw:` count); the accelerometer (m/s^2) and gyroscope (rad/s)
+/// of the same lines. Lines of the other kind, `Cal1:`/`Cal2:` lines and other text are skipped; a
+/// malformed sample line (a line cut off where the capture started or the port dropped bytes) is
+/// skipped with a warning that names its line and the count. The lines carry no times: time_s is
+/// the sample's index (0, 1, 2, ...), which pairs each line's accelerometer and gyroscope with its
+/// magnetometer. Throws
 /// InputError when the file cannot be read or holds no sample line.
 LogSamples read_serial_capture(const std::string& path, const StreamOptions& options = {});
 
