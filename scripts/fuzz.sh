@@ -17,14 +17,15 @@ CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGCAL_
   -DMAGCAL_BUILD_TESTS=OFF -DMAGCAL_BUILD_BENCH=OFF -DMAGCAL_BUILD_EXAMPLES=OFF \
   -DMAGCAL_INSTALL=OFF > build-fuzz/configure.log 2>&1 ||
   { cat build-fuzz/configure.log; exit 1; }
-cmake --build build-fuzz -j2 --target fuzz_sample_reader fuzz_calibration_json
+cmake --build build-fuzz -j2 --target fuzz_sample_reader fuzz_calibration_json fuzz_serial_capture
 
 seeds_fuzz_sample_reader=(tests/data/reader tests/bad_input fuzz/regressions/fuzz_sample_reader)
 seeds_fuzz_calibration_json=(tests/data/json fuzz/regressions/fuzz_calibration_json)
+seeds_fuzz_serial_capture=(tests/data/serial)
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 mkdir -p build-fuzz/artifacts
-for target in fuzz_sample_reader fuzz_calibration_json; do
+for target in fuzz_sample_reader fuzz_calibration_json fuzz_serial_capture; do
   corpus=build-fuzz/corpus/$target
   seeds=build-fuzz/seeds/$target
   rm -rf "$seeds"

@@ -114,7 +114,7 @@ def main():
         med = statistics.median(lat)
         p90 = lat[int(0.9 * (len(lat) - 1))]
         base = base or med
-        print("feed %6.0f lines/s: key-to-screen median %.1f ms, p90 %.1f ms (x%.2f of the "
+        print("feed %6.0f samples/s (a Raw: and a Uni: line each): key-to-screen median %.1f ms, p90 %.1f ms (x%.2f of the "
               "first rate); screen showed %s samples/s (median of %d readings)" %
               (rate, med * 1e3, p90 * 1e3, med / base,
                ("%.0f" % statistics.median(shown)) if shown else "?", len(shown)))
