@@ -150,7 +150,9 @@ const AdviceCase kCases[] = {
     {"CapCoverage", "fit --model offset {tmp}/cap.csv", 0, 0, "the field seldom pointed along",
      "missing directions above"},
     // The reader's hints.
-    {"RawLine", "fit {tmp}/raw.txt", 3, 1, "`--columns 7,8,9`", "--columns 1,2,3"},
+    // A MotionCal Raw: capture is read as one (io::read_serial_capture, 0.1 uT per count, the
+    // offset 100 counts = 10 uT): no --columns advice any more.
+    {"RawLine", "fit {tmp}/raw.txt", 0, 0, "hard iron b     [10.0", "--columns 7,8,9"},
     {"DuplicateHeader", "fit {tmp}/dup.csv", 3, 1, "`--columns 1,2,3`", ""},
     {"BadRow", "fit {tmp}/badrow.csv", 3, 1, "`--skip-bad-rows`", ""},
     {"AlignFlipped", "fit --align -q {tmp}/flip.csv", 0, 1, "`--axes -x,-y,z`", ""},
