@@ -55,7 +55,10 @@ bool SerialPort::open(std::string* error) {
   close();
   const int fd = ::open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) {
-    *error = fmt::format("{}: cannot open: {}", path_, std::strerror(errno));
+    const int e = errno;
+    *error = fmt::format("{}: cannot open: {}{}", path_, std::strerror(e),
+                         e == EACCES ? " (on Linux, add yourself to the dialout group)"
+                                     : "; 'magcal live --list' names the serial ports");
     return false;
   }
   termios t{};
