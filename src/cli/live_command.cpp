@@ -32,7 +32,7 @@ struct LiveArgs {
   std::string port;
   int baud = 115200;
   std::string replay;
-  double rate_hz = 100;
+  std::optional<double> rate_hz;
   bool list = false;
   std::string columns, axes, units;
   FitFlags fit;
@@ -373,9 +373,10 @@ void add_live_command(CLI::App& app, int* exit_code) {
                   "Serial device (/dev/ttyACM0, /dev/serial/by-id/...), or - for standard input");
   cmd->add_option("--baud", args->baud, "Baud rate")->capture_default_str();
   cmd->add_option("--replay", args->replay, "Play a recording instead of reading a port");
-  cmd->add_option("--rate", args->rate_hz, "--replay: sample lines per second")
-      ->check(CLI::Range(0.1, 1e6))
-      ->capture_default_str();
+  cmd->add_option("--rate", args->rate_hz,
+                  "--replay: sample lines per second (default: at the recording's own times,\n"
+                  "from a time column in seconds such as time_s, else 100)")
+      ->check(CLI::Range(0.1, 1e6));
   cmd->add_flag("--list", args->list, "List the serial ports with their USB descriptions");
   cmd->add_option("--columns", args->columns,
                   "Magnetometer columns of CSV or bare lines: three header names or 1-based\n"

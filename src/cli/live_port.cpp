@@ -6,7 +6,10 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -144,21 +147,96 @@ bool NonDeviceSource::write(std::string_view, std::string* error) {
   return false;
 }
 
-ReplaySource::ReplaySource(const std::string& path, double rate_hz)
-    : NonDeviceSource("a replay"), rate_hz_(rate_hz) {
+namespace {
+
+// The fields of a line split at `sep` (' ': runs of spaces and tabs), trimmed of spaces, tabs,
+// quotes and a line end.
+std::vector<std::string> split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::string f;
+  const auto flush = [&] {
+    const auto b = f.find_first_not_of(" \t\r\n\"");
+    const auto e = f.find_last_not_of(" \t\r\n\"");
+    out.push_back(b == std::string::npos ? "" : f.substr(b, e - b + 1));
+    f.clear();
+  };
+  for (const char c : line) {
+    if (c == sep || (sep == ' ' && c == '\t')) {
+      if (sep != ' ' || !f.empty()) flush();
+    } else {
+      f += c;
+    }
+  }
+  if (!f.empty() || sep != ' ') flush();
+  return out;
+}
+
+// The times of the lines from a header's time column in seconds (time_s, time, t, timestamp,
+// seconds_elapsed), each line without one taking the one before; empty when there is none.
+std::vector<double> line_times(const std::vector<std::string>& lines) {
+  for (std::size_t h = 0; h < lines.size() && h < 50; ++h) {
+    const std::string& line = lines[h];
+    const char sep = line.find(',') != std::string::npos    ? ','
+                     : line.find(';') != std::string::npos  ? ';'
+                     : line.find('\t') != std::string::npos ? '\t'
+                                                            : ' ';
+    const auto fields = split(line, sep);
+    std::optional<std::size_t> col;
+    for (std::size_t k = 0; k < fields.size() && !col; ++k) {
+      std::string name = fields[k];
+      for (auto& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      if (name == "time_s" || name == "time" || name == "t" || name == "timestamp" ||
+          name == "seconds_elapsed")
+        col = k;
+    }
+    if (!col) continue;
+    std::vector<double> times(lines.size(), NAN);
+    double last = NAN;
+    for (std::size_t i = h + 1; i < lines.size(); ++i) {
+      const auto f = split(lines[i], sep);
+      if (*col < f.size()) {
+        char* end = nullptr;
+        const double v = std::strtod(f[*col].c_str(), &end);
+        if (end != f[*col].c_str() && std::isfinite(v)) last = v;
+      }
+      times[i] = last;
+    }
+    return times;
+  }
+  return {};
+}
+
+}  // namespace
+
+ReplaySource::ReplaySource(const std::string& path, std::optional<double> rate_hz)
+    : NonDeviceSource("a replay"), rate_hz_(rate_hz.value_or(kDefaultRateHz)) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(fmt::format("{}: cannot open: {}", path, std::strerror(errno)));
   std::string line;
   while (std::getline(in, line)) lines_.push_back(line + "\n");
+  if (!rate_hz) times_ = line_times(lines_);
 }
 
 LineSource::Read ReplaySource::read(std::string* out, double now_s) {
   if (!start_s_) start_s_ = now_s;
   if (next_ >= lines_.size()) return Read::kEnd;
+  std::size_t sent = 0;
+  if (!times_.empty()) {
+    // At the recording's own times: a line is due when its time since the first one has passed.
+    while (next_ < lines_.size()) {
+      const double t = times_[next_];
+      if (std::isfinite(t)) {
+        if (!first_time_) first_time_ = t;
+        if (t - *first_time_ > now_s - *start_s_) break;
+      }
+      out->append(lines_[next_++]);
+      ++sent;
+    }
+    return sent > 0 ? Read::kData : Read::kNothing;
+  }
   // Sample lines due by now: rate_hz per second. A line is counted as a sample when it holds a
   // digit (the parser decides what it really is).
   const auto due = static_cast<std::size_t>((now_s - *start_s_) * rate_hz_) + 1;
-  std::size_t sent = 0;
   while (next_ < lines_.size() && released_ < due) {
     out->append(lines_[next_]);
     if (lines_[next_].find_first_of("0123456789") != std::string::npos) ++released_;

@@ -79,12 +79,15 @@ class StdinSource : public NonDeviceSource {
   bool done_ = false;
 };
 
-/// A recording's lines, released at `rate_hz` sample lines per second (other lines go with the
-/// next sample line), from the time the first read() is made.
+/// A recording's lines, released at their own times (a header's time column in seconds: time_s,
+/// time, t, timestamp, seconds_elapsed) or, with `rate_hz` or without such a column, at
+/// `rate_hz` (default kDefaultRateHz) sample lines per second (other lines go with the next
+/// sample line), from the time the first read() is made.
 class ReplaySource : public NonDeviceSource {
  public:
+  static constexpr double kDefaultRateHz = 100;  ///< the rate MotionCal's sketches print at
   /// Throws std::runtime_error when the file cannot be read.
-  ReplaySource(const std::string& path, double rate_hz);
+  ReplaySource(const std::string& path, std::optional<double> rate_hz);
   int fd() const override { return -1; }
   Read read(std::string* out, double now_s) override;
 
@@ -93,7 +96,8 @@ class ReplaySource : public NonDeviceSource {
   std::size_t next_ = 0;
   std::size_t released_ = 0;  ///< sample lines released so far
   double rate_hz_;
-  std::optional<double> start_s_;
+  std::vector<double> times_;  ///< each line's time (s), empty without a time column
+  std::optional<double> start_s_, first_time_;
 };
 
 }  // namespace magcal::cli

@@ -321,6 +321,35 @@ TEST_F(Live, GarbageGivesAHintWithinASecond) {
   EXPECT_FALSE(fs::exists(dir_ / "live.json"));
 }
 
+// --replay: a CSV with a time column plays at its own times (300 rows, 0.75 s at 400 Hz); --rate
+// overrides them; the calibration saved equals magcal fit on the file.
+TEST_F(Live, ReplayAtItsOwnTimesOrAGivenRate) {
+  const Recording rec(300);
+  std::string csv = "time_s,mx,my,mz\n";
+  char row[160];
+  for (std::size_t i = 0; i < rec.counts.size(); ++i) {
+    const auto& c = rec.counts[i];
+    std::snprintf(row, sizeof row, "%.4f,%.17g,%.17g,%.17g\n", i / 400.0, c[0] * 0.1, c[1] * 0.1,
+                  c[2] * 0.1);
+    csv += row;
+  }
+  const std::string file = write_file(dir_ / "timed.csv", csv).string();
+  const std::string outs = " --autosave '" + path("auto.json") + "' -q";
+  auto t0 = Clock::now();
+  const auto own = run("live --replay '" + file + "' -o '" + path("own.json") + "'" + outs);
+  const double own_s = seconds_since(t0);
+  ASSERT_EQ(own.code, 0) << own.err;
+  EXPECT_GE(own_s, 0.7);
+  t0 = Clock::now();
+  const auto fast =
+      run("live --replay '" + file + "' --rate 100000 -o '" + path("fast.json") + "'" + outs);
+  ASSERT_EQ(fast.code, 0) << fast.err;
+  EXPECT_LT(seconds_since(t0), own_s);
+  ASSERT_EQ(run("fit -q '" + file + "' -o '" + path("fit.json") + "'").code, 0);
+  expect_same_calibration(read_json(path("own.json")), read_json(path("fit.json")));
+  expect_same_calibration(read_json(path("fast.json")), read_json(path("fit.json")));
+}
+
 /// A tmux server of the test's own (socket in the test folder, no configuration file), killed
 /// when the object goes.
 class Tmux {
