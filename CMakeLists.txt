@@ -142,7 +142,9 @@ if(MAGCAL_BUILD_IO)
                      src/io/html_report_sections.cpp
                      src/io/html_report_quality.cpp
                      src/io/html_report_view3d.cpp
-                     src/io/motioncal_packet.cpp)
+                     src/io/motioncal_packet.cpp
+                     src/io/frames.cpp
+                     src/io/exports.cpp)
   target_link_libraries(magcal_io PUBLIC magcal::core nlohmann_json::nlohmann_json Threads::Threads
                                   PRIVATE fmt::fmt OpenSSL::Crypto)
 
@@ -172,6 +174,7 @@ if(MAGCAL_BUILD_CLI)
                  src/cli/heading_command.cpp
                  src/cli/simulate_command.cpp
                  src/cli/report_command.cpp
+                 src/cli/export_command.cpp
                  src/cli/load_samples.cpp
                  src/cli/advice.cpp
                  src/cli/fit_flags.cpp

@@ -115,8 +115,12 @@ if(MAGCAL_BUILD_IO)
     io/test_atomic_file.cpp
     io/test_simulate.cpp
     io/test_html_report.cpp
-    io/test_motioncal_packet.cpp)
+    io/test_motioncal_packet.cpp
+    io/test_exports.cpp)
   target_link_libraries(test_io PRIVATE magcal::io fmt::fmt)
+  # The C header export is compiled and run by a C compiler (io/test_exports.cpp).
+  find_program(MAGCAL_TEST_CC NAMES cc gcc clang REQUIRED)
+  target_compile_definitions(test_io PRIVATE MAGCAL_TEST_CC="${MAGCAL_TEST_CC}")
   # The report's CSP hash (src/io/sha256.hpp, internal to magcal_io) against FIPS 180-4 vectors.
   target_include_directories(test_io PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
 

@@ -28,6 +28,8 @@ void add_heading_command(CLI::App& app, int* exit_code);
 void add_simulate_command(CLI::App& app, int* exit_code);
 /// Registers `report` (the HTML report with plots).
 void add_report_command(CLI::App& app, int* exit_code);
+/// Registers `export` (a calibration as ArduPilot / PX4 parameters, MotionCal's packet, C).
+void add_export_command(CLI::App& app, int* exit_code);
 /// Registers `help [SUBCOMMAND]`, after the other subcommands: prints the help that
 /// `magcal SUBCOMMAND --help` (or, without one, `magcal --help`) prints.
 void add_help_command(CLI::App& app);

@@ -53,7 +53,8 @@ int main(int argc, char** argv) {
       "  magcal fit data.csv -o cal.json      save the calibration (written atomically)\n"
       "  magcal apply -c cal.json data.csv    calibrated samples as CSV\n"
       "  magcal heading -c cal.json data.csv  tilt-compensated compass heading as CSV\n"
-      "  magcal report data.csv -o report.html  an HTML page with the plots\n\n"
+      "  magcal report data.csv -o report.html  an HTML page with the plots\n"
+      "  magcal export cal.json -f ardupilot  the calibration as autopilot parameters\n\n"
       "Model: m_cal = W (m_raw - b), b subtracted, W symmetric positive definite, det(W) = 1\n"
       "unless --field-strength rescales it. Run 'magcal SUBCOMMAND --help' for details.",
       "magcal"};
@@ -68,6 +69,7 @@ int main(int argc, char** argv) {
   magcal::cli::add_heading_command(app, &exit_code);
   magcal::cli::add_simulate_command(app, &exit_code);
   magcal::cli::add_report_command(app, &exit_code);
+  magcal::cli::add_export_command(app, &exit_code);
   magcal::cli::add_help_command(app);
   // Every write to standard output checked: a failure is exit 5 (a closed pipe stays quiet).
   return magcal::cli::finish_standard_output(parse_and_run(app, argc, argv, exit_code));

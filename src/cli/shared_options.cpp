@@ -147,6 +147,12 @@ void add_units_option(CLI::App* cmd, std::string* units, const std::string& help
   cmd->add_option("--units", *units, help)->check(CLI::IsMember(unit_names()));
 }
 
+void add_counts_per_gauss_option(CLI::App* cmd, std::optional<double>* counts_per_gauss,
+                                 const std::string& help) {
+  cmd->add_option("--counts-per-gauss", *counts_per_gauss, help)
+      ->check(number_within({0, 1e9, true, false}, "raw counts per gauss"));
+}
+
 const CLI::Validator& dip_validator() {
   static const CLI::Validator v = number_within({-90, 90}, "degrees, positive down");
   return v;

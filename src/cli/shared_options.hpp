@@ -52,6 +52,10 @@ void add_model_option(CLI::App* cmd, std::string* model);
 /// --units: what the raw samples are in, one of unit_names().
 void add_units_option(CLI::App* cmd, std::string* units, const std::string& help);
 
+/// --counts-per-gauss N: the sensor's raw counts per gauss (with --units counts), (0, 1e9].
+void add_counts_per_gauss_option(CLI::App* cmd, std::optional<double>* counts_per_gauss,
+                                 const std::string& help);
+
 /// --dip D: the inclination in degrees, within [-90, 90]; `old_name` (e.g. "--dip-deg") adds a
 /// hidden alias.
 template <typename T>

@@ -31,9 +31,9 @@ using json = nlohmann::json;
 
 /// The keys this file format defines; every other top-level key goes to / comes from `extra`
 /// ("sensor", "input" and "alignment" among them: checked on load, kept in `extra`).
-constexpr std::array<std::string_view, 9> kKnownKeys = {"format",         "version",   "model",
-                                                        "method",         "hard_iron", "soft_iron",
-                                                        "field_strength", "units",     "quality"};
+constexpr std::array<std::string_view, 11> kKnownKeys = {
+    "format", "version",          "model", "method", "hard_iron", "soft_iron", "field_strength",
+    "units",  "counts_per_gauss", "frame", "quality"};
 
 constexpr std::array<core::ModelKind, 4> kModels = {
     core::ModelKind::kOffset, core::ModelKind::kDiagonal, core::ModelKind::kFull,
@@ -146,6 +146,8 @@ ordered_json to_ordered_json(const CalibrationRecord& r) {
   o["soft_iron"] = std::move(w);
   o["field_strength"] = c.field_strength;
   if (!r.units.empty()) o["units"] = r.units;
+  if (r.counts_per_gauss) o["counts_per_gauss"] = *r.counts_per_gauss;
+  if (!r.frame.empty()) o["frame"] = r.frame;
 
   const auto& q = r.quality;
   ordered_json qj = ordered_json::object();
@@ -557,6 +559,18 @@ std::string optional_string(const std::string& file, const json& obj, std::strin
   return it->get<std::string>();
 }
 
+/// "counts_per_gauss": optional, a finite number > 0 (the sensor's raw counts per gauss).
+std::optional<double> parse_counts_per_gauss(const std::string& file, const json& root) {
+  constexpr std::string_view kExpected = "a finite number > 0 (raw counts per gauss)";
+  const auto it = root.find("counts_per_gauss");
+  if (it == root.end()) return std::nullopt;
+  const double v = finite_number(file, *it, "\"counts_per_gauss\"", kExpected);
+  if (!(v > 0))
+    fail(file,
+         fmt::format("\"counts_per_gauss\" is {}, expected {}; {}", v, kExpected, kRefitHint));
+  return v;
+}
+
 CalibrationQuality parse_quality(const std::string& file, const json& root) {
   CalibrationQuality q;
   const auto it = root.find("quality");
@@ -813,6 +827,8 @@ CalibrationRecord parse_calibration(std::string_view text, const std::string& di
   check_input(file, root);
   check_alignment(file, root);
   r.units = optional_string(file, root, "units", "", "");
+  r.counts_per_gauss = parse_counts_per_gauss(file, root);
+  r.frame = optional_string(file, root, "frame", "", "");
   r.quality = parse_quality(file, root);
   for (auto it = root.begin(); it != root.end(); ++it)
     if (!is_known_key(it.key())) r.extra[it.key()] = it.value();

@@ -10,48 +10,18 @@
 #include <cstring>
 #include <string_view>
 
+#include "../support/motioncal_decode.hpp"
+
 namespace {
 
 using magcal::io::crc16_a001;
 using magcal::io::kMotionCalPacketBytes;
 using magcal::io::motioncal_packet;
 
-// Little-endian binary32 at byte `offset`, assembled byte by byte (host order independent).
-float float_at(const std::array<std::uint8_t, kMotionCalPacketBytes>& p, std::size_t offset) {
-  std::uint32_t bits = 0;
-  for (std::size_t i = 0; i < 4; ++i) {
-    bits |= static_cast<std::uint32_t>(p[offset + i]) << (8 * i);
-  }
-  float f = 0;
-  std::memcpy(&f, &bits, sizeof f);
-  return f;
-}
-
-// What a receiver stores: offsets[16] floats after the signature, soft iron rebuilt symmetric.
-struct Decoded {
-  float accel[3], gyro[3], v_ut[3], b_ut;
-  float w[3][3];
-};
+using Decoded = magcal::test::MotionCalDecoded;
 
 Decoded decode(const std::array<std::uint8_t, kMotionCalPacketBytes>& p) {
-  float f[16];
-  for (std::size_t i = 0; i < 16; ++i) {
-    f[i] = float_at(p, 2 + 4 * i);
-  }
-  Decoded d{};
-  for (int i = 0; i < 3; ++i) {
-    d.accel[i] = f[i];
-    d.gyro[i] = f[3 + i];
-    d.v_ut[i] = f[6 + i];
-  }
-  d.b_ut = f[9];
-  d.w[0][0] = f[10];
-  d.w[1][1] = f[11];
-  d.w[2][2] = f[12];
-  d.w[0][1] = d.w[1][0] = f[13];
-  d.w[0][2] = d.w[2][0] = f[14];
-  d.w[1][2] = d.w[2][1] = f[15];
-  return d;
+  return magcal::test::decode_motioncal(p);
 }
 
 TEST(MotionCalPacket, CrcMatchesPublishedCheckValue) {

@@ -11,6 +11,8 @@
 //       "soft_iron": [[w00, w01, w02], [w10, w11, w12], [w20, w21, w22]],   // W, row-major, SPD
 //       "field_strength": F,                  // expected |m_cal|, > 0
 //       "units": "uT",                        // optional: the input's units, when known
+//       "counts_per_gauss": 1090,             // optional, with "units": "counts": the scale
+//       "frame": "sensor",                    // optional: the samples' frame, when known
 //       "quality": {"samples": N, "rms_residual": r, "rms_residual_percent": p,
 //                   "residual_std": s, "residual_std_percent": sp, "residual_max": mx,
 //                   "iterations": k, "status": "converged", "coverage_percent": c,
@@ -124,6 +126,13 @@ struct CalibrationRecord {
   std::string method;  ///< "ml", "minmax", "sphere-newton", "ellipsoid-rls", "ellipsoid".
   CalibrationQuality quality;
   std::string units;  ///< The input's units if known ("uT", "gauss", ...); "" = unknown (omitted).
+  /// With units "counts": the sensor's raw counts per gauss, when known (the datasheet's
+  /// sensitivity); nullopt = unknown (omitted). Exports convert counts with it.
+  std::optional<double> counts_per_gauss;
+  /// The frame the samples (hence b and W) are in, when known: "sensor" (the chip's axes, before
+  /// any autopilot orientation parameter), "ardupilot-body" (after COMPASS_ORIENT and
+  /// AHRS_ORIENTATION); "" = unknown (omitted). magcal/io/exports.hpp converts between them.
+  std::string frame;
   /// Further top-level keys (e.g. "model_selection", "input"), written as they are after the
   /// known keys; on load, every unknown top-level key lands here. Keys that collide with the
   /// known ones are ignored when writing. Must be a JSON object.
