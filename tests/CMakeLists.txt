@@ -159,7 +159,7 @@ if(MAGCAL_BUILD_CLI)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
 
-  magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp)
+  magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp cli/test_export_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                                                MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")
   target_link_libraries(test_cli PRIVATE Eigen3::Eigen)  # support/poses.hpp

@@ -37,7 +37,9 @@ namespace {
 struct FitArgs {
   InputArgs in;
   FitFlags fit;  ///< -F goes to fit.field_strength
-  std::string location, date, geomag_model = "wmm2025", units = "uT";
+  std::string location, date, geomag_model = "wmm2025";
+  std::string units;  ///< --units: the input's units, recorded when given ("" = unknown)
+  std::optional<double> counts_per_gauss;
   std::string sensor = "mag";
   bool align = false;
   std::string accel_columns;
@@ -275,6 +277,20 @@ struct Prepared {
   std::optional<double> model_dip;    ///< its inclination, degrees
 };
 
+// The units the geomagnetic model's field is given in: --units, else uT (the field strength's
+// units then, not the input's: W is scaled to it).
+std::string model_units(const FitArgs& a) {
+  return a.units.empty() ? "uT" : a.units;
+}
+
+// The input's units, recorded in the calibration only when known: --units given. (A reader
+// that knows its format's units, io::LogSamples::mag_units, is the other source.)
+void record_units(const FitArgs& a, io::CalibrationRecord* rec) {
+  if (a.units.empty()) return;
+  rec->units = a.units;
+  rec->counts_per_gauss = a.counts_per_gauss;
+}
+
 // Warnings for options given that the method or the other options leave unused.
 void warn_ignored(const FitArgs& a, pipeline::Method method) {
   using M = pipeline::Method;
@@ -291,7 +307,7 @@ void warn_ignored(const FitArgs& a, pipeline::Method method) {
   only(Opt::kForgettingFactor, method == M::kEllipsoidRls, fmt::format("{} ellipsoid-rls", m));
   only(Opt::kMaxIterations, method == M::kMl || method == M::kSphereNewton,
        fmt::format("{} ml and sphere-newton", m));
-  for (const Opt o : {Opt::kGeomagModel, Opt::kUnits})
+  for (const Opt o : {Opt::kGeomagModel})
     if (a.was_given(o) && a.location.empty())
       fmt::print(stderr, "magcal fit: warning: {} is used only with {} and {}; ignored\n",
                  option_name(o), option_name(Opt::kLocation), option_name(Opt::kDate));
@@ -303,6 +319,8 @@ int prepare(FitArgs& a, Prepared* p) {
     fmt::print(stderr, "magcal fit: error: {}\n", m);
     return kExitUsage;
   };
+  if (a.counts_per_gauss && a.units != "counts")
+    return usage("--counts-per-gauss is the scale of raw counts: pass it with --units counts");
   if (a.compare && (!a.output.empty() || !a.report.empty()))
     return usage(fmt::format(
         "{} writes no calibration and no report: drop {}, or fit with one method to write it",
@@ -318,19 +336,21 @@ int prepare(FitArgs& a, Prepared* p) {
         throw std::invalid_argument("--location and --date go together");
       if (a.fit.field_strength)
         throw std::invalid_argument("give either --field-strength or --location with --date");
-      if (a.units == "counts")
+      if (a.units == "counts" && !a.counts_per_gauss)
         throw std::invalid_argument(
-            "--units counts: the geomagnetic model's field strength has no value in counts (a "
-            "sensor's raw units have no fixed scale); give the units the samples are in (nT, uT, "
-            "mT, T, gauss, mG), or -F F instead of --location");
+            "--units counts: the geomagnetic model's field strength has no value in counts "
+            "without the sensor's scale; pass --counts-per-gauss N (its datasheet's "
+            "sensitivity), give the units the samples are in (nT, uT, mT, T, gauss, mG), or -F F "
+            "instead of --location");
       const core::FieldResult f =
           local_field("fit", parse_location(a.location), a.date, a.geomag_model);
-      p->model_field = f.value.f_nt * per_nt.at(a.units);
+      p->model_field = a.units == "counts" ? f.value.f_nt * 1e-5 * *a.counts_per_gauss
+                                           : f.value.f_nt * per_nt.at(model_units(a));
       p->model_dip = f.value.inclination_deg;
       a.fit.field_strength = *p->model_field;
       if (!a.quiet)
         fmt::print(stderr, "magcal fit: field strength {:.6g} {} from {} at {} on {}\n",
-                   *p->model_field, a.units, a.geomag_model, a.location, a.date);
+                   *p->model_field, model_units(a), a.geomag_model, a.location, a.date);
     }
   } catch (const std::invalid_argument& e) {
     return usage(e.what());
@@ -457,12 +477,18 @@ void print_fit_notes(const FitArgs& a, const Prepared& p, const pipeline::Outcom
                "magcal fit: warning: the data's field strength {:.4g} differs from the model's "
                "{:.4g} {} by {:.0f} %: a magnetically disturbed site, the wrong --units, or a "
                "sensor scale error\n",
-               run.fitted_field_strength, *p.model_field, a.units, 100.0 * (ratio - 1.0));
+               run.fitted_field_strength, *p.model_field, model_units(a), 100.0 * (ratio - 1.0));
+  else if (!(ratio > 0.5 && ratio < 2.0) && !a.units.empty())
+    fmt::print(stderr,
+               "magcal fit: warning: the data's field strength {:.4g} is {:.3g} times the "
+               "model's {:.4g} {}: the samples are not in --units {} (check the units, or "
+               "--counts-per-gauss); W is scaled to the model's field\n",
+               run.fitted_field_strength, ratio, *p.model_field, a.units, a.units);
   else if (!(ratio > 0.5 && ratio < 2.0) && !a.quiet)
     fmt::print(stderr,
                "magcal fit: note: the input is not in {0} (field {1:.4g} against {2:.4g}); W is "
                "scaled so that the output is in {0}, |m_cal| = {2:.4g}\n",
-               a.units, run.fitted_field_strength, *p.model_field);
+               model_units(a), run.fitted_field_strength, *p.model_field);
 }
 
 // Writes --report and -o; returns an exit code, or -1 to go on.
@@ -561,6 +587,7 @@ int fit_and_report(const FitArgs& a, const Prepared& p, const FitInput& in) {
   print_fit_notes(a, p, out);
   pipeline::InputDescription desc{display, in.columns, p.reader.axes, o.sensor};
   io::CalibrationRecord rec = pipeline::make_record(out, desc);
+  record_units(a, &rec);
   if (a.align && !add_alignment(&rec, span, in.accel, !a.quiet)) return kExitRefused;
   const bool poor = out.verdict.rating == pipeline::Verdict::Rating::kPoor;
   const bool write = !a.output.empty() && (!poor || a.accept_poor);
@@ -655,9 +682,12 @@ void add_sensor_and_field_options(CLI::App* cmd, FitArgs* args) {
                     "model (in --units) and warn when the data disagree with it",
                     /*old_model_alias=*/false);
   add_units_option(cmd, &args->units,
-                   "Units of the raw samples: with --location the model's field strength is\n"
-                   "given in them (counts: not with --location)");
-  cmd->get_option("--units")->capture_default_str();
+                   "Units of the raw samples, recorded in the calibration (\"units\") for\n"
+                   "'magcal export'; with --location the model's field strength is given in\n"
+                   "them (default there: uT, the output's units; counts: with --counts-per-gauss)");
+  add_counts_per_gauss_option(cmd, &args->counts_per_gauss,
+                              "With --units counts: the sensor's raw counts per gauss (its\n"
+                              "datasheet's sensitivity), recorded as \"counts_per_gauss\"");
 }
 
 // Registers --robust, the sample selection (--rows, --max-samples), --dip and the output and

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/consumers.hpp"
 #include "../support/files.hpp"
 #include "../support/motioncal_decode.hpp"
 #include "magcal/io/frames.hpp"
@@ -36,6 +37,10 @@ using magcal::io::export_calibration;
 using magcal::io::ExportFormat;
 using magcal::io::ExportOptions;
 using magcal::io::ExportRefused;
+using magcal::test::ardupilot_apply;
+using magcal::test::ardupilot_params;
+using magcal::test::px4_apply;
+using magcal::test::px4_params;
 
 // A full calibration in counts (0.1 uT per count, as MotionCal's Raw: lines): F = 480 counts =
 // 48 uT = 480 mG, offsets of a few hundred mG.
@@ -62,72 +67,6 @@ std::vector<Vector3d> raw_samples(const magcal::core::Calibration<double>& c, in
     out.push_back(c.hard_iron + winv * (u * c.field_strength * (1.0 + 0.01 * g(rng))));
   }
   return out;
-}
-
-// NAME -> value from "NAME,VALUE" lines ('#' comments), as Mission Planner and MAVProxy read.
-std::map<std::string, double> ardupilot_params(const std::string& text) {
-  std::map<std::string, double> p;
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    const auto comma = line.find(',');
-    EXPECT_NE(comma, std::string::npos) << line;
-    p[line.substr(0, comma)] = std::stod(line.substr(comma + 1));
-  }
-  return p;
-}
-
-// NAME -> value from QGroundControl's "vehicle<TAB>component<TAB>NAME<TAB>VALUE<TAB>type" lines.
-std::map<std::string, double> px4_params(const std::string& text) {
-  std::map<std::string, double> p;
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream f(line);
-    std::string vehicle, component, name, value, type;
-    EXPECT_TRUE(std::getline(f, vehicle, '\t') && std::getline(f, component, '\t') &&
-                std::getline(f, name, '\t') && std::getline(f, value, '\t') &&
-                std::getline(f, type))
-        << line;
-    EXPECT_EQ(vehicle, "1");
-    EXPECT_EQ(type, "9");  // MAV_PARAM_TYPE_REAL32
-    p[name] = std::stod(value);
-  }
-  return p;
-}
-
-// ArduPilot's correct_field on a body-frame raw sample in mGauss.
-Vector3d ardupilot_apply(std::map<std::string, double> p, const std::string& sfx,
-                         const Vector3d& raw_mg) {
-  const auto v = [&](const std::string& name) {
-    EXPECT_TRUE(p.count(name)) << name;
-    return p[name];
-  };
-  const Vector3d ofs(v("COMPASS_OFS" + sfx + "_X"), v("COMPASS_OFS" + sfx + "_Y"),
-                     v("COMPASS_OFS" + sfx + "_Z"));
-  Matrix3d m;
-  const double dx = v("COMPASS_DIA" + sfx + "_X"), dy = v("COMPASS_DIA" + sfx + "_Y"),
-               dz = v("COMPASS_DIA" + sfx + "_Z"), ox = v("COMPASS_ODI" + sfx + "_X"),
-               oy = v("COMPASS_ODI" + sfx + "_Y"), oz = v("COMPASS_ODI" + sfx + "_Z");
-  m << dx, ox, oy, ox, dy, oz, oy, oz, dz;
-  const double scale = v("COMPASS_SCALE" + sfx);
-  return m * (scale * (raw_mg + ofs));
-}
-
-// PX4's Magnetometer::Correct without the rotation, on a sensor-frame raw sample in gauss.
-Vector3d px4_apply(std::map<std::string, double> p, int n, const Vector3d& raw_g) {
-  const auto v = [&](const char* name) {
-    const std::string key = "CAL_MAG" + std::to_string(n) + "_" + name;
-    EXPECT_TRUE(p.count(key)) << key;
-    return p[key];
-  };
-  const Vector3d off(v("XOFF"), v("YOFF"), v("ZOFF"));
-  Matrix3d s;
-  s << v("XSCALE"), v("XODIAG"), v("YODIAG"), v("XODIAG"), v("YSCALE"), v("ZODIAG"), v("YODIAG"),
-      v("ZODIAG"), v("ZSCALE");
-  return s * (raw_g - off);
 }
 
 ExportOptions options(ExportFormat f) {
@@ -243,7 +182,7 @@ TEST(Exports, MotionCalPacketReproducesApplyInMicrotesla) {
     }
     ASSERT_EQ(bytes.size(), 68u);
     EXPECT_EQ(magcal::io::crc16_a001(bytes), 0);
-    const auto d = magcal::test::decode_motioncal(bytes);
+    const auto d = magcal::test::decode_motioncal(bytes.data());
     EXPECT_EQ(d.signature[0], 117);
     EXPECT_EQ(d.signature[1], 84);
     EXPECT_DOUBLE_EQ(d.b_ut, 48.0);

@@ -21,7 +21,7 @@ using magcal::io::motioncal_packet;
 using Decoded = magcal::test::MotionCalDecoded;
 
 Decoded decode(const std::array<std::uint8_t, kMotionCalPacketBytes>& p) {
-  return magcal::test::decode_motioncal(p);
+  return magcal::test::decode_motioncal(p.data());
 }
 
 TEST(MotionCalPacket, CrcMatchesPublishedCheckValue) {

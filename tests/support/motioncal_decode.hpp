@@ -4,8 +4,8 @@
 #pragma once
 
 #include <cstdint>
+#include <cstddef>
 #include <cstring>
-#include <span>
 
 namespace magcal::test {
 
@@ -18,7 +18,7 @@ struct MotionCalDecoded {
 };
 
 /// Little-endian binary32 at byte `offset`, assembled byte by byte (host order independent).
-inline float le_float_at(std::span<const std::uint8_t> p, std::size_t offset) {
+inline float le_float_at(const std::uint8_t* p, std::size_t offset) {
   std::uint32_t bits = 0;
   for (std::size_t i = 0; i < 4; ++i) bits |= static_cast<std::uint32_t>(p[offset + i]) << (8 * i);
   float f = 0;
@@ -26,8 +26,8 @@ inline float le_float_at(std::span<const std::uint8_t> p, std::size_t offset) {
   return f;
 }
 
-/// Decodes a 68-byte packet (the caller checks the size and the CRC).
-inline MotionCalDecoded decode_motioncal(std::span<const std::uint8_t> p) {
+/// Decodes the 68 bytes at `p` (the caller checks the size and the CRC).
+inline MotionCalDecoded decode_motioncal(const std::uint8_t* p) {
   float f[16];
   for (std::size_t i = 0; i < 16; ++i) f[i] = le_float_at(p, 2 + 4 * i);
   MotionCalDecoded d{};
