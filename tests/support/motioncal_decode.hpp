@@ -3,8 +3,8 @@
 // from magcal's encoder, so that the tests check the encoder against it.
 #pragma once
 
-#include <cstdint>
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 
 namespace magcal::test {
