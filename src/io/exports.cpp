@@ -100,7 +100,23 @@ Eigen::Matrix3d frame_rotation(const CalibrationRecord& rec, const ExportOptions
     throw std::invalid_argument(
         fmt::format("--frame {}: expected {} or {}", opt.frame, kFrameSensor, kFrameArdupilotBody));
   const std::string frame = declared(rec.frame, opt.frame, "frame", "--frame", file);
-  if (t.frame.empty() || frame == t.frame) return Eigen::Matrix3d::Identity();
+  if (frame.empty() && opt.orientation && !t.frame.empty())
+    throw std::invalid_argument(fmt::format(
+        "--orientation rotates a calibration between frames, and {} records no frame; pass "
+        "--frame {} or --frame {} to say which frame its samples were in",
+        file.empty() ? "the calibration" : file, kFrameSensor, kFrameArdupilotBody));
+  if (t.frame.empty() || frame == t.frame) {
+    if (opt.orientation)
+      notes->push_back(fmt::format(
+          "--orientation ignored: {}",
+          t.frame.empty() ? fmt::format("{} applies the calibration in the frame it was "
+                                        "fitted in",
+                                        to_string(opt.format))
+                          : fmt::format("the calibration is already in {}'s \"{}\" "
+                                        "frame",
+                                        to_string(opt.format), t.frame)));
+    return Eigen::Matrix3d::Identity();
+  }
   if (frame.empty()) {
     notes->push_back(fmt::format(
         "the calibration records no frame: the {} parameters assume its samples were in the "
@@ -397,6 +413,9 @@ ExportResult export_calibration(const CalibrationRecord& record, const ExportOpt
     res.contents = to_json_string(r) + "\n";
     return res;
   }
+  // Options out of range before anything the calibration lacks (a usage error comes first).
+  if (opt.format == ExportFormat::kArdupilot) (void)instance_of(opt, 1, 3, 1);
+  if (opt.format == ExportFormat::kPx4) (void)instance_of(opt, 0, 3, 0);
   const core::Calibration<double> c = target_calibration(record, opt, &units, &res.notes);
   if (record.quality.extra.contains("verdict") &&
       record.quality.extra["verdict"].value("rating", "") == "poor")

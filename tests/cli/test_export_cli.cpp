@@ -164,6 +164,13 @@ TEST_F(ExportCli, RefusalsAndExitCodes) {
   r = run("export '" + path("cal.json") + "' -f ardupilot --orientation sideways");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--orientation: orientation 'sideways'"), std::string::npos) << r.err;
+  r = run("export '" + path("nounits.json") + "' -f ardupilot --instance 0");
+  EXPECT_EQ(r.code, 2) << "a usage error before the refusal";
+  EXPECT_NE(r.err.find("--instance 0: ardupilot has instances 1 to 3"), std::string::npos) << r.err;
+  r = run("export '" + path("cal.json") + "' -f ardupilot --orientation yaw-90");
+  EXPECT_EQ(r.code, 2) << "an orientation without the calibration's frame";
+  EXPECT_NE(r.err.find("pass --frame sensor or --frame ardupilot-body"), std::string::npos)
+      << r.err;
   r = run("export '" + path("missing.json") + "' -f c");
   EXPECT_EQ(r.code, 3);
   r = run("export '" + path("cal.json") + "' -f c -o '" + path("no/such/dir/cal.h") + "'");
