@@ -283,14 +283,6 @@ std::string model_units(const FitArgs& a) {
   return a.units.empty() ? "uT" : a.units;
 }
 
-// The input's units, recorded in the calibration only when known: --units given. (A reader
-// that knows its format's units, io::LogSamples::mag_units, is the other source.)
-void record_units(const FitArgs& a, io::CalibrationRecord* rec) {
-  if (a.units.empty()) return;
-  rec->units = a.units;
-  rec->counts_per_gauss = a.counts_per_gauss;
-}
-
 // Warnings for options given that the method or the other options leave unused.
 void warn_ignored(const FitArgs& a, pipeline::Method method) {
   using M = pipeline::Method;
@@ -379,6 +371,9 @@ struct FitInput {
   RowRange range;
   std::optional<pipeline::MethodRun> streamed;  // minmax / ellipsoid-rls, fed every row
   std::vector<std::size_t> kept_rows;           // rows of a --max-samples selection (else empty)
+  /// The units and frame the input's format fixes (io::LogSamples::mag_units, mag_frame: a
+  /// ULog, a DataFlash log, a serial capture); unset for delimited text, which says neither.
+  std::optional<std::string> mag_units, mag_frame;
 };
 
 // Streamed: the rows of --rows only, at most --max-samples of them kept (a coverage-balanced
@@ -571,6 +566,21 @@ int run_compare(const FitArgs& a, const Prepared& p, const FitInput& in) {
   return best == 3 ? kExitRefused : best == 2 ? kExitPoor : kExitOk;
 }
 
+// The input's units and frame, recorded in the calibration only when known: --units given, or
+// fixed by the input's format (--units wins, with a warning when they differ).
+void record_units(const FitArgs& a, const FitInput& in, io::CalibrationRecord* rec) {
+  if (in.mag_frame) rec->frame = *in.mag_frame;
+  if (in.mag_units && !a.units.empty() && *in.mag_units != a.units)
+    fmt::print(stderr,
+               "magcal fit: warning: {}: the input's format gives its samples in {}, and --units "
+               "says {}; recording {} (drop --units to record the format's)\n",
+               a.in.display_name(), *in.mag_units, a.units, a.units);
+  if (a.units.empty() && in.mag_units) rec->units = *in.mag_units;
+  if (a.units.empty()) return;
+  rec->units = a.units;
+  rec->counts_per_gauss = a.counts_per_gauss;
+}
+
 // The pipeline on the samples read, then the outputs.
 int fit_and_report(const FitArgs& a, const Prepared& p, const FitInput& in) {
   const std::string display = a.in.display_name();
@@ -587,7 +597,7 @@ int fit_and_report(const FitArgs& a, const Prepared& p, const FitInput& in) {
   print_fit_notes(a, p, out);
   pipeline::InputDescription desc{display, in.columns, p.reader.axes, o.sensor};
   io::CalibrationRecord rec = pipeline::make_record(out, desc);
-  record_units(a, &rec);
+  record_units(a, in, &rec);
   if (a.align && !add_alignment(&rec, span, in.accel, !a.quiet)) return kExitRefused;
   const bool poor = out.verdict.rating == pipeline::Verdict::Rating::kPoor;
   const bool write = !a.output.empty() && (!poor || a.accept_poor);
