@@ -31,6 +31,8 @@ void add_report_command(CLI::App& app, int* exit_code);
 /// Registers `live` (a device's serial port, the coverage filling in, the calibration saved and
 /// written back to it).
 void add_live_command(CLI::App& app, int* exit_code);
+/// Registers `export` (a calibration as ArduPilot / PX4 parameters, MotionCal's packet, C).
+void add_export_command(CLI::App& app, int* exit_code);
 /// Registers `help [SUBCOMMAND]`, after the other subcommands: prints the help that
 /// `magcal SUBCOMMAND --help` (or, without one, `magcal --help`) prints.
 void add_help_command(CLI::App& app);
