@@ -15,3 +15,8 @@ target_link_libraries(make_synthetic PRIVATE magcal::core fmt::fmt)
 add_executable(accuracy accuracy.cpp)
 target_link_libraries(accuracy PRIVATE magcal::pipeline magcal::core magcal::io fmt::fmt
                                        nlohmann_json::nlohmann_json)
+
+# The log readers (ULog, and the formats that follow) against the CSV reader on the same samples,
+# in the same run: MB/s and samples/s (docs/performance.md, "Readers").
+add_executable(bench_readers bench_readers.cpp)
+target_link_libraries(bench_readers PRIVATE magcal::io benchmark::benchmark)

@@ -111,6 +111,7 @@ endif()
 if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io
     io/test_sample_reader.cpp
+    io/test_ulog_reader.cpp
     io/test_calibration_json.cpp
     io/test_atomic_file.cpp
     io/test_simulate.cpp
@@ -133,7 +134,7 @@ if(MAGCAL_BUILD_IO)
 
   # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
   # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
-  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
+  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json fuzz_ulog_reader)
     add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
                                      ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
     target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
@@ -142,6 +143,10 @@ if(MAGCAL_BUILD_IO)
            COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
                    ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
                    ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
+  add_test(NAME replay_fuzz_ulog_reader
+           COMMAND replay_fuzz_ulog_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/ulog
+                   ${CMAKE_CURRENT_SOURCE_DIR}/data/px4
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_ulog_reader)
   add_test(NAME replay_fuzz_calibration_json
            COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
                    ${CMAKE_CURRENT_SOURCE_DIR}/bad_input

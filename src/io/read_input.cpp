@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -66,9 +67,7 @@ InputFormat detect_file_format(const std::string& path) {
     got = ::pread(STDIN_FILENO, head.data(), head.size(), at);  // leaves the offset as it is
   } else {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0)
-      throw InputError(InputErrorKind::kCannotOpen, path, 0, 0,
-                       fmt::format("cannot open: {}", std::strerror(errno)));
+    if (fd < 0) return InputFormat::kDelimitedText;  // its reader says why it cannot be opened
     std::size_t n = 0;
     while (n < head.size()) {
       const ssize_t r = ::read(fd, head.data() + n, head.size() - n);

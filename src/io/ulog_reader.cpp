@@ -227,7 +227,8 @@ class Reader {
   std::optional<std::uint64_t> appended_at_;  // the appended data's first byte
   bool first_message_ = true;
   std::map<std::string, Format> formats_;
-  std::map<std::uint16_t, Subscription> subs_;
+  // By msg_id (grown to the largest seen; ids are small), null where none is subscribed.
+  std::vector<std::unique_ptr<Subscription>> subs_;
   std::map<std::string, double> cal_params_;  // CAL_MAG* as logged
   // Series by role ("mag", "accel", "gyro") and topic instance; nodes are stable for Extract.
   std::map<std::tuple<std::string, std::string, unsigned>, Build> builds_;
@@ -481,7 +482,8 @@ void Reader::on_add(const unsigned char* p, std::size_t n, std::uint64_t at) {
                          "expected formats before the subscriptions",
                          s.topic));
   attach(&s, f->second, at);
-  subs_[id] = std::move(s);
+  if (subs_.size() <= id) subs_.resize(std::size_t{id} + 1);
+  subs_[id] = std::make_unique<Subscription>(std::move(s));
 }
 
 void Reader::take(Extract& e, const unsigned char* p, std::size_t n, std::uint64_t at) {
@@ -512,12 +514,13 @@ void Reader::take(Extract& e, const unsigned char* p, std::size_t n, std::uint64
 
 void Reader::on_data(const unsigned char* p, std::size_t n, std::uint64_t at) {
   if (n < 2) fail(at, fmt::format("data message ('D') of {} bytes; expected at least 2", n));
-  const auto it = subs_.find(le16(p));
-  if (it == subs_.end()) {
+  const std::uint16_t id = le16(p);
+  Subscription* s = id < subs_.size() ? subs_[id].get() : nullptr;
+  if (s == nullptr) {
     if (unknown_id_messages_++ == 0) first_unknown_id_at_ = at;
     return;
   }
-  for (Extract& e : it->second.extracts) take(e, p + 2, n - 2, at);
+  for (Extract& e : s->extracts) take(e, p + 2, n - 2, at);
 }
 
 // Reads one message; false at the end of the log (a clean end, a truncated message or a
@@ -590,7 +593,7 @@ bool Reader::read_message() {
       break;
     case 'R':
       if (size < 2) fail(at, fmt::format("remove message ('R') of {} bytes; expected 2", size));
-      subs_.erase(le16(p));
+      if (le16(p) < subs_.size()) subs_[le16(p)].reset();
       break;
     case 'D':
       on_data(p, size, at);

@@ -4,6 +4,7 @@
 // uncertainty and the verdict, and a poor calibration exits with 6.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -22,6 +23,10 @@ using magcal::test::read_json;
 using Json = nlohmann::json;
 
 const std::string kPx4 = MAGCAL_TEST_DATA_DIR "/px4/sample_ulg_sensor_combined_mag.csv";
+// The same flight read from its ULog (trimmed to sensor_combined: tests/data/px4/SOURCE.md), and
+// the CubeOrange bench log (two sensor_mag instances and a vehicle_magnetometer).
+const std::string kPx4Ulog = MAGCAL_TEST_DATA_DIR "/px4/sample_sensor_combined.ulg";
+const std::string kPx4Small = MAGCAL_TEST_DATA_DIR "/px4/sample_log_small_mag.ulg";
 const std::string kBroad32 =
     MAGCAL_TEST_DATA_DIR "/broad/32_disturbed_attached_magnet_1cm_dec5.csv";
 
@@ -62,6 +67,60 @@ TEST_F(QualityCli, RefusesThePx4Flight) {
   EXPECT_EQ(r.code, 4);
   EXPECT_TRUE(contains(r.err, "refused (planar)") || contains(r.err, "refused (identical)"))
       << r.err;
+}
+
+// The flight read from the .ulg: its only magnetometer is sensor_combined, already corrected by
+// PX4: a warning names it and the log's CAL_MAG0_*OFF values, and the fit is refused as planar as
+// from the CSV.
+TEST_F(QualityCli, RefusesThePx4FlightFromItsUlog) {
+  const CliResult r = run("fit -o '" + path("cal.json") + "' '" + kPx4Ulog + "'");
+  EXPECT_EQ(r.code, 4) << r.err;
+  EXPECT_TRUE(contains(r.err, "magcal fit: warning: " + kPx4Ulog +
+                                  ": the magnetometer is read from sensor_combined[0], which PX4 "
+                                  "writes after applying its stored calibration"))
+      << r.err;
+  EXPECT_TRUE(contains(r.err,
+                       "CAL_MAG0_XOFF = 0.0282473, CAL_MAG0_YOFF = -0.200208, "
+                       "CAL_MAG0_ZOFF = -0.136905"))
+      << r.err;
+  EXPECT_TRUE(contains(r.err, "read 6759 magnetometer samples")) << r.err;
+  EXPECT_TRUE(contains(r.err, "refused (planar)")) << r.err;
+  EXPECT_TRUE(contains(r.err, "lie in one plane")) << r.err;
+  EXPECT_FALSE(magcal::test::fs::exists(path("cal.json")));
+  // -q drops the note, not the warning.
+  const CliResult q = run("fit -q '" + kPx4Ulog + "'");
+  EXPECT_EQ(q.code, 4);
+  EXPECT_FALSE(contains(q.err, "note:")) << q.err;
+  EXPECT_TRUE(contains(q.err, "warning:")) << q.err;
+}
+
+// Several magnetometer series and no choice: exit 3, the listing and the options to pass; with
+// them, the chosen series is read (the bench log is static: refused as identical).
+TEST_F(QualityCli, UlogSeriesChoice) {
+  const CliResult r = run("fit '" + kPx4Small + "'");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_TRUE(contains(r.err, "2 instances of topic 'sensor_mag' and none chosen")) << r.err;
+  EXPECT_TRUE(contains(r.err, "  sensor_mag instance 1: 6 samples (raw, sensor frame)\n")) << r.err;
+  EXPECT_TRUE(contains(r.err, "  vehicle_magnetometer instance 0: 319 samples")) << r.err;
+  EXPECT_TRUE(contains(r.err, "choose one with `--topic NAME --instance N`")) << r.err;
+  const CliResult vm = run("fit --topic vehicle_magnetometer '" + kPx4Small + "'");
+  EXPECT_EQ(vm.code, 4) << vm.err;
+  EXPECT_TRUE(contains(vm.err, "read 319 magnetometer samples")) << vm.err;
+  EXPECT_TRUE(contains(vm.err, "refused (identical)")) << vm.err;
+  const CliResult one = run("fit --topic sensor_mag --instance 1 '" + kPx4Small + "'");
+  EXPECT_EQ(one.code, 4) << one.err;
+  EXPECT_TRUE(contains(one.err, "magnetometer sensor_mag[1] (6 samples, gauss, sensor frame)"))
+      << one.err;
+  EXPECT_FALSE(contains(one.err, "stored calibration")) << one.err;  // raw: no warning
+  EXPECT_EQ(run("fit --instance 256 '" + kPx4Small + "'").code, 2);
+  // heading and apply read the log too: one row per sample, the time kept by name.
+  const CliResult h = run("apply -c '" MAGCAL_TEST_DATA_DIR
+                          "/../bad_input/calibration_good.json' --topic vehicle_magnetometer "
+                          "--keep-columns time_s '" +
+                          kPx4Small + "'");
+  EXPECT_EQ(h.code, 0) << h.err;
+  EXPECT_EQ(std::count(h.out.begin(), h.out.end(), '\n'), 320) << h.out.substr(0, 200);
+  EXPECT_EQ(h.out.rfind("time_s,mx,my,mz,norm\n0.001765,", 0), 0u) << h.out.substr(0, 200);
 }
 
 // A single circle (yaw only): refused for 3-D models with the advice to use offset-2d; auto falls

@@ -32,7 +32,8 @@
 namespace magcal::io {
 
 /// The format of the file at `path` from its first bytes ("-": standard input when it is a
-/// regular file, else kDelimitedText). Throws InputError (kCannotOpen) when it cannot be opened.
+/// regular file, else kDelimitedText). kDelimitedText when it cannot be opened or read: the
+/// delimited-text reader then reports that as it always has.
 InputFormat detect_file_format(const std::string& path);
 
 /// Reads the log at `path` by its format's reader (kDelimitedText is std::invalid_argument).
