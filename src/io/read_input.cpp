@@ -10,6 +10,7 @@
 #include <array>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -241,9 +242,18 @@ struct InputReader::Impl {
     for (std::size_t k = 0; k < extra_cols.size(); ++k)
       row.extra[k] =
           extra_cols[k] ? values[*extra_cols[k]] : std::numeric_limits<double>::quiet_NaN();
+    // The shortest text that reads back as the value: as a float where the value is one (a log's
+    // float fields), else as a double.
     text_line.clear();
-    for (std::size_t k = 0; k < values.size(); ++k)
-      fmt::format_to(std::back_inserter(text_line), "{}{:.9g}", k ? "," : "", values[k]);
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      if (k > 0) text_line += ',';
+      char buf[32];
+      const double v = values[k];
+      const auto f = static_cast<float>(v);
+      const auto r = static_cast<double>(f) == v ? std::to_chars(buf, buf + sizeof buf, f)
+                                                 : std::to_chars(buf, buf + sizeof buf, v);
+      text_line.append(buf, r.ptr);
+    }
     row.text = text_line;
     return true;
   }

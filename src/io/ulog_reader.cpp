@@ -1,6 +1,7 @@
 #include "magcal/io/ulog_reader.hpp"
 
 #include <fmt/format.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -63,9 +64,14 @@ class Bytes {
  public:
   /// In memory: no copy.
   explicit Bytes(std::span<const unsigned char> data) : data_(data.data()), len_(data.size()) {}
-  /// From a file (stdin when `file` is stdin; closed at the end otherwise).
+  /// From a file (stdin when `file` is stdin; closed at the end otherwise). The buffer is 1 MiB,
+  /// or the size of a smaller regular file (and grows if it grows).
   Bytes(std::FILE* file, std::string name) : file_(file), name_(std::move(name)) {
-    storage_.resize(std::size_t{1} << 20);
+    std::size_t size = std::size_t{1} << 20;
+    struct stat st {};
+    if (::fstat(::fileno(file), &st) == 0 && S_ISREG(st.st_mode) && st.st_size >= 0)
+      size = std::clamp<std::size_t>(static_cast<std::size_t>(st.st_size) + 1, 4096, size);
+    storage_.resize(size);
     data_ = storage_.data();
   }
   ~Bytes() {
@@ -81,6 +87,10 @@ class Bytes {
     if (file_ == nullptr || eof_) return false;
     // Messages are at most 65538 bytes: the 1 MiB buffer always holds one after compacting.
     std::memmove(storage_.data(), storage_.data() + pos_, len_ - pos_);
+    if (storage_.size() < n) {  // a small file's buffer, and the file grew
+      storage_.resize(std::max(n, storage_.size() * 2));
+      data_ = storage_.data();
+    }
     base_ += pos_;
     len_ -= pos_;
     pos_ = 0;
@@ -508,7 +518,7 @@ void Reader::take(Extract& e, const unsigned char* p, std::size_t n, std::uint64
     return;
   }
   b.series.values.push_back(v);
-  b.series.time_s.push_back(static_cast<double>(static_cast<std::int64_t>(t - start_us_)) * 1e-6);
+  b.series.time_s.push_back(static_cast<double>(static_cast<std::int64_t>(t - start_us_)) / 1e6);
   b.series.byte_offsets.push_back(at);
 }
 
@@ -660,8 +670,8 @@ LogSamples Reader::finish() {
   LogSamples out;
   out.format = InputFormat::kUlog;
   out.mag_units = "gauss";
-  std::vector<const Build*> mags;
-  for (const auto& [key, b] : builds_)
+  std::vector<Build*> mags;
+  for (auto& [key, b] : builds_)
     if (std::get<0>(key) == "mag" && !b.series.values.empty()) mags.push_back(&b);
   const auto has = [&](std::string_view topic) {
     return std::any_of(mags.begin(), mags.end(), [&](const Build* b) { return b->topic == topic; });
@@ -694,8 +704,8 @@ LogSamples Reader::finish() {
                      "no magnetometer samples: the log has none of the topics sensor_mag, "
                      "vehicle_magnetometer, sensor_combined (with magnetometer_ga)");
   }
-  std::vector<const Build*> instances;
-  for (const Build* b : mags)
+  std::vector<Build*> instances;
+  for (Build* b : mags)
     if (b->topic == topic && (!sel_.instance || b->instance == *sel_.instance))
       instances.push_back(b);
   if (instances.empty())
@@ -706,8 +716,8 @@ LogSamples Reader::finish() {
     throw InputError(InputErrorKind::kAmbiguousSeries, name_, 0, 0,
                      fmt::format("{} instances of topic '{}' and none chosen; the log holds:{}",
                                  instances.size(), topic, listing()));
-  const Build& mag = *instances.front();
-  out.mag = mag.series;
+  // The series are moved out: the reader is done with them (finish() is its last step).
+  Build& mag = *instances.front();
   if (topic == "sensor_mag") {
     out.mag_frame = "sensor";
   } else {
@@ -718,11 +728,13 @@ LogSamples Reader::finish() {
   if (mag.non_finite > 0)
     out.warnings.push_back(fmt::format("{}: skipped {} {} samples with a non-finite value", name_,
                                        mag.non_finite, mag.series.source));
+  out.mag = std::move(mag.series);
   // The accelerometer and gyroscope: sensor_combined (body frame) first, else the raw topics.
   const auto pick = [&](const char* role, const char* raw_topic) -> LogSeries {
     for (const char* t : {"sensor_combined", raw_topic}) {
       const auto it = builds_.find({role, t, 0u});
-      if (it != builds_.end() && !it->second.series.values.empty()) return it->second.series;
+      if (it != builds_.end() && !it->second.series.values.empty())
+        return std::move(it->second.series);
     }
     return {};
   };
