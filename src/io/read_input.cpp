@@ -83,7 +83,18 @@ InputFormat detect_file_format(const std::string& path) {
   return detect_format(std::span<const unsigned char>(head.data(), static_cast<std::size_t>(got)));
 }
 
-// The one dispatch: a reader per log format.
+namespace {
+
+/// The formats the delimited-text reader reads. Serial captures are among them until their own
+/// reader is plugged in (it finds the magnetometer of a 'Raw:' line with --columns 7,8,9): then
+/// this is kDelimitedText alone, and read_log gets the reader's line.
+bool read_as_text(InputFormat f) {
+  return f == InputFormat::kDelimitedText || f == InputFormat::kSerialCapture;
+}
+
+}  // namespace
+
+// The one dispatch: one line per log format.
 LogSamples read_log(const std::string& path, InputFormat format, const LogSelection& selection) {
   switch (format) {
     case InputFormat::kUlog:
@@ -263,10 +274,7 @@ InputReader::InputReader(const std::string& path, ReaderOptions options)
     : impl_(std::make_unique<Impl>()) {
   impl_->name = display(path);
   impl_->format = detect_file_format(path);
-  // Serial captures are read by the delimited-text reader until their own reader is plugged in
-  // (it finds the magnetometer of a 'Raw:' line with --columns 7,8,9).
-  if (impl_->format == InputFormat::kDelimitedText ||
-      impl_->format == InputFormat::kSerialCapture) {
+  if (read_as_text(impl_->format)) {
     impl_->text.emplace(path, std::move(options));
     return;
   }
