@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -67,9 +69,7 @@ InputFormat detect_file_format(const std::string& path) {
     got = ::pread(STDIN_FILENO, head.data(), head.size(), at);  // leaves the offset as it is
   } else {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0)
-      throw InputError(InputErrorKind::kCannotOpen, path, 0, 0,
-                       fmt::format("cannot open: {}", std::strerror(errno)));
+    if (fd < 0) return InputFormat::kDelimitedText;  // its reader says why it cannot be opened
     std::size_t n = 0;
     while (n < head.size()) {
       const ssize_t r = ::read(fd, head.data() + n, head.size() - n);
@@ -84,7 +84,7 @@ InputFormat detect_file_format(const std::string& path) {
   return detect_format(std::span<const unsigned char>(head.data(), static_cast<std::size_t>(got)));
 }
 
-// The one dispatch: a reader per log format.
+// The one dispatch: one line per log format.
 LogSamples read_log(const std::string& path, InputFormat format, const LogSelection& selection) {
   switch (format) {
     case InputFormat::kUlog:
@@ -241,9 +241,18 @@ struct InputReader::Impl {
     for (std::size_t k = 0; k < extra_cols.size(); ++k)
       row.extra[k] =
           extra_cols[k] ? values[*extra_cols[k]] : std::numeric_limits<double>::quiet_NaN();
+    // The shortest text that reads back as the value: as a float where the value is one (a log's
+    // float fields), else as a double.
     text_line.clear();
-    for (std::size_t k = 0; k < values.size(); ++k)
-      fmt::format_to(std::back_inserter(text_line), "{}{:.9g}", k ? "," : "", values[k]);
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      if (k > 0) text_line += ',';
+      char buf[32];
+      const double v = values[k];
+      const auto f = static_cast<float>(v);
+      const auto r = static_cast<double>(f) == v ? std::to_chars(buf, buf + sizeof buf, f)
+                                                 : std::to_chars(buf, buf + sizeof buf, v);
+      text_line.append(buf, r.ptr);
+    }
     row.text = text_line;
     return true;
   }
