@@ -136,6 +136,7 @@ if(MAGCAL_BUILD_IO)
                      src/io/simulate.cpp
                      src/io/bounded_samples.cpp
                      src/io/timed_series.cpp
+                     src/io/dataflash_reader.cpp
                      src/io/svg_plot.cpp
                      src/io/sha256.cpp
                      src/io/html_report.cpp

@@ -56,6 +56,9 @@ struct LogSamples {
   LogSeries mag;    ///< always present (a reader throws InputError when there is none)
   LogSeries accel;  ///< empty when the log has none (or none was asked for)
   LogSeries gyro;   ///< empty when the log has none; rad/s
+  /// The autopilot's own attitude estimate, for comparison: (roll, pitch, yaw) in degrees
+  /// (ArduPilot ATT); empty when the log has none.
+  LogSeries attitude;
   /// The unit of mag.values when the format fixes it: "gauss" (ULog), "mG" (DataFlash),
   /// "uT" (`Raw:` lines after their documented 0.1 uT per count, `Uni:` lines); nullopt when
   /// unknown. accel is in m/s^2 whenever present.
