@@ -111,6 +111,7 @@ endif()
 if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io
     io/test_sample_reader.cpp
+    io/test_dataflash_reader.cpp
     io/test_calibration_json.cpp
     io/test_atomic_file.cpp
     io/test_simulate.cpp

@@ -366,14 +366,26 @@ class Parser {
         src.advance(have);
         break;
       }
-      // The next message must start where this one ends (or the file end there): otherwise this
-      // header was a chance 0xA3 0x95 inside garbage, or the message was cut short.
-      const bool next_ok = have == length || (have == length + 1 && p[length] == kHead1) ||
-                           (have >= length + 2 && p[length] == kHead1 && p[length + 1] == kHead2);
-      if (!next_ok) {
-        skip(src);
-        continue;
+      if (!followed(p, have, length)) {
+        // Just after skipped bytes, a header is trusted only when the next message starts where
+        // this one ends: otherwise it was a chance 0xA3 0x95 inside the damage.
+        if (resyncing_) {
+          skip(src);
+          continue;
+        }
+        // In step with the messages before, the message is taken, unless a header inside it
+        // starts a message that the next one confirms: then it was cut short (the logger started
+        // a new block after a power loss) and its bytes are skipped.
+        const std::size_t wide = src.ensure(512);
+        p = src.data();
+        if (const std::size_t k = confirmed_header_inside(p, wide, length); k != 0) {
+          record_skip(src.offset(), k);
+          src.advance(k);
+          resyncing_ = false;
+          continue;
+        }
       }
+      resyncing_ = false;
       handle(layout, p, src.offset());
       src.advance(length);
     }
@@ -383,12 +395,36 @@ class Parser {
   DataflashLog finish();
 
  private:
+  /// Whether the `length` bytes at p are followed by a message header, or by the file's end
+  /// (`have` bytes are available at p).
+  static bool followed(const unsigned char* p, std::size_t have, std::size_t length) {
+    return have == length || (have == length + 1 && p[length] == kHead1) ||
+           (have >= length + 2 && p[length] == kHead1 && p[length + 1] == kHead2);
+  }
+
+  /// The offset k (1 <= k < length) of the first header inside the `length` bytes at p whose
+  /// type is defined and whose message is followed by another (or the file's end); 0 if none.
+  std::size_t confirmed_header_inside(const unsigned char* p, std::size_t have,
+                                      std::size_t length) const {
+    for (std::size_t k = 1; k < length && k + 3 <= have; ++k) {
+      if (p[k] != kHead1 || p[k + 1] != kHead2 || !layouts_[p[k + 2]]) continue;
+      const auto l2 = static_cast<std::size_t>(layouts_[p[k + 2]]->format.length);
+      if (k + l2 <= have && followed(p + k, have - k, l2)) return k;
+    }
+    return 0;
+  }
+
+  void record_skip(std::uint64_t at, std::uint64_t n) {
+    if (skipped_runs_ == 0) first_skip_ = at;
+    if (skipped_runs_ == 0 || at != last_skip_end_) ++skipped_runs_;  // one run of damage
+    last_skip_end_ = at + n;
+    log_.bytes_skipped += n;
+  }
+
   void skip(ByteSource& src) {
     const std::uint64_t at = src.offset();
-    const std::uint64_t n = src.skip_to_header();
-    if (skipped_runs_ == 0) first_skip_ = at;
-    ++skipped_runs_;
-    log_.bytes_skipped += n;
+    record_skip(at, src.skip_to_header());
+    resyncing_ = true;
   }
 
   void truncate(std::uint64_t at, const std::string& what, std::size_t have, std::size_t need) {
@@ -601,6 +637,8 @@ class Parser {
   std::array<std::size_t, 256> counts_{};
   std::uint64_t seq_ = 0;
   std::uint64_t skipped_runs_ = 0, first_skip_ = 0;
+  std::uint64_t last_skip_end_ = 0;
+  bool resyncing_ = false;  ///< bytes were just skipped
   double origin_us_ = 0;
   bool have_origin_ = false;
   std::map<int, std::vector<MagSample>> mags_;
