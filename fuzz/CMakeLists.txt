@@ -26,3 +26,4 @@ magcal_add_fuzzer(fuzz_sample_reader src/io/sample_reader.cpp src/io/text_fields
                   src/io/header_columns.cpp src/io/axis_remap.cpp src/io/bulk_reader_posix.cpp)
 magcal_add_fuzzer(fuzz_calibration_json src/io/calibration_json.cpp src/io/axis_remap.cpp
                   src/io/text_fields.cpp)
+magcal_add_fuzzer(fuzz_dataflash_reader src/io/dataflash_reader.cpp)

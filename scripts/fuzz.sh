@@ -6,7 +6,9 @@
 #   ./scripts/fuzz.sh [SECONDS]
 #
 # Seeds: tests/data/reader, tests/bad_input and the regression inputs for the sample reader;
-# tests/data/json, the calibrations in tests/bad_input and the regressions for the JSON loader.
+# tests/data/json, the calibrations in tests/bad_input and the regressions for the JSON loader;
+# fuzz/seeds/fuzz_dataflash_reader (prefixes of the real logs) and its regressions for the
+# DataFlash reader.
 # The corpus grown by earlier runs is kept in build-fuzz/corpus/TARGET.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,14 +19,15 @@ CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGCAL_
   -DMAGCAL_BUILD_TESTS=OFF -DMAGCAL_BUILD_BENCH=OFF -DMAGCAL_BUILD_EXAMPLES=OFF \
   -DMAGCAL_INSTALL=OFF > build-fuzz/configure.log 2>&1 ||
   { cat build-fuzz/configure.log; exit 1; }
-cmake --build build-fuzz -j2 --target fuzz_sample_reader fuzz_calibration_json
+cmake --build build-fuzz -j2 --target fuzz_sample_reader fuzz_calibration_json fuzz_dataflash_reader
 
 seeds_fuzz_sample_reader=(tests/data/reader tests/bad_input fuzz/regressions/fuzz_sample_reader)
 seeds_fuzz_calibration_json=(tests/data/json fuzz/regressions/fuzz_calibration_json)
+seeds_fuzz_dataflash_reader=(fuzz/seeds/fuzz_dataflash_reader fuzz/regressions/fuzz_dataflash_reader)
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 mkdir -p build-fuzz/artifacts
-for target in fuzz_sample_reader fuzz_calibration_json; do
+for target in fuzz_sample_reader fuzz_calibration_json fuzz_dataflash_reader; do
   corpus=build-fuzz/corpus/$target
   seeds=build-fuzz/seeds/$target
   rm -rf "$seeds"

@@ -134,7 +134,7 @@ if(MAGCAL_BUILD_IO)
 
   # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
   # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
-  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json)
+  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json fuzz_dataflash_reader)
     add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
                                      ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
     target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
@@ -143,6 +143,10 @@ if(MAGCAL_BUILD_IO)
            COMMAND replay_fuzz_sample_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/reader
                    ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
                    ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_sample_reader)
+  add_test(NAME replay_fuzz_dataflash_reader
+           COMMAND replay_fuzz_dataflash_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/dataflash
+                   ${PROJECT_SOURCE_DIR}/fuzz/seeds/fuzz_dataflash_reader
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_dataflash_reader)
   add_test(NAME replay_fuzz_calibration_json
            COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
                    ${CMAKE_CURRENT_SOURCE_DIR}/bad_input

@@ -556,10 +556,18 @@ class Parser {
     return t;
   }
 
-  static void push(Triad& t, const Eigen::Vector3d& v, double time, std::uint64_t at) {
+  void push(Triad& t, const Eigen::Vector3d& v, double time, std::uint64_t at) {
+    if (!finite(v, at)) return;
     t.series.values.push_back(v);
     t.time_us.push_back(time);
     t.series.byte_offsets.push_back(at);
+  }
+
+  /// Counts a value that is not a finite number (a float field of a damaged log), to leave out.
+  bool finite(const Eigen::Vector3d& v, std::uint64_t at) {
+    if (v.allFinite()) return true;
+    if (nonfinite_++ == 0) first_nonfinite_ = at;
+    return false;
   }
 
   void handle(const Layout& l, const unsigned char* p, std::uint64_t at) {
@@ -639,6 +647,7 @@ class Parser {
   std::uint64_t skipped_runs_ = 0, first_skip_ = 0;
   std::uint64_t last_skip_end_ = 0;
   bool resyncing_ = false;  ///< bytes were just skipped
+  std::uint64_t nonfinite_ = 0, first_nonfinite_ = 0;
   double origin_us_ = 0;
   bool have_origin_ = false;
   std::map<int, std::vector<MagSample>> mags_;
@@ -718,19 +727,17 @@ void Parser::undo_correction(std::vector<MagSample>& samples, int instance) {
 
   const ArdupilotCompassCorrection& c0 = epochs.front();
   log_.correction = c0;
-  if (!c0.matrix().allFinite() || std::abs(c0.matrix().determinant()) < 1e-9)
-    throw InputError(
-        InputErrorKind::kBadRow, display_, 0, 0,
-        fmt::format("byte {}: found a singular soft-iron matrix in {} and {} (its "
-                    "determinant is {}), expected an invertible one; ArduPilot's "
-                    "correction cannot be undone: read the values as corrected",
-                    first.offset, names[3], names[6], fmt_num(c0.matrix().determinant())));
-  for (const auto& e : epochs)
-    if (!e.matrix().allFinite() || std::abs(e.matrix().determinant()) < 1e-9)
-      throw InputError(InputErrorKind::kBadRow, display_, 0, 0,
-                       fmt::format("found a singular soft-iron matrix in {} and {} during the log, "
-                                   "expected an invertible one; read the values as corrected",
-                                   names[3], names[6]));
+  for (const auto& c : epochs) {
+    const double det = c.matrix().determinant();
+    if (!std::isfinite(det) || std::abs(det) < 1e-9 || !c.offsets.allFinite())
+      throw InputError(
+          InputErrorKind::kBadRow, display_, 0, 0,
+          fmt::format("byte {}: found compass parameters that cannot be undone ({}, {} and {}: "
+                      "offsets ({}, {}, {}), soft-iron determinant {}), expected finite offsets "
+                      "and an invertible matrix; read the values as corrected instead",
+                      first.offset, names[0], names[3], names[6], fmt_num(c.offsets.x()),
+                      fmt_num(c.offsets.y()), fmt_num(c.offsets.z()), fmt_num(det)));
+  }
 
   std::size_t e = 0;
   for (auto& s : samples) {
@@ -864,10 +871,16 @@ DataflashLog Parser::finish() {
   }
   out.mag.source = fmt::format("MAG[{}]", instance);
   for (const auto& s : samples) {
+    if (!finite(s.logged, s.offset)) continue;
     out.mag.values.push_back(s.logged);
     out.mag.time_s.push_back((s.time_us - origin_us_) * 1e-6);
     out.mag.byte_offsets.push_back(s.offset);
   }
+  if (out.mag.values.empty())
+    throw InputError(InputErrorKind::kNoData, display_, 0, 0,
+                     fmt::format("byte {}: found {} MAG[{}] messages, none with finite values, "
+                                 "expected numbers; the log is damaged",
+                                 samples.front().offset, samples.size(), instance));
   // The accelerometer and gyroscope: IMU when the log has it, else ACC and GYR.
   if (const int* i = pick(imu_accel_)) {
     finish_triad(imu_accel_[*i], out.accel, fmt::format("IMU[{}]", *i));
@@ -877,6 +890,11 @@ DataflashLog Parser::finish() {
     if (const int* g = pick(gyr_)) finish_triad(gyr_[*g], out.gyro, fmt::format("GYR[{}]", *g));
   }
   if (!att_.series.values.empty()) finish_triad(att_, out.attitude, "ATT");
+  if (nonfinite_ != 0)
+    out.warnings.push_back(fmt::format(
+        "{}: left out {} samples whose values are not finite numbers (the first at byte {}): "
+        "damaged log data",
+        display_, nonfinite_, first_nonfinite_));
   return std::move(log_);
 }
 
