@@ -159,10 +159,11 @@ if(MAGCAL_BUILD_CLI)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
 
-  magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp)
+  magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp cli/test_dataflash_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                                                MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")
-  target_link_libraries(test_cli PRIVATE Eigen3::Eigen)  # support/poses.hpp
+  # support/poses.hpp; magcal::core for support/dataflash_writer.hpp (the calibration type)
+  target_link_libraries(test_cli PRIVATE Eigen3::Eigen magcal::core)
   add_dependencies(test_cli magcal)
 
   magcal_add_test(test_option_vocabulary cli/test_option_vocabulary.cpp)

@@ -20,7 +20,8 @@ struct InputArgs {
   std::string axes;
   bool skip_bad_rows = false;
   std::string topic;                 ///< a log's magnetometer topic ("" = the reader's choice)
-  std::optional<unsigned> instance;  ///< its instance (ULog multi_id)
+  std::optional<unsigned> instance;  ///< its instance (ULog multi_id, DataFlash MAG.I)
+  bool autopilot_corrected = false;  ///< DataFlash: keep ArduPilot's correction of MAG
 
   /// The reader's options. Throws std::invalid_argument (a usage error, its message naming the
   /// flag) for a malformed --columns or --axes, or when the input is standard input and that is a
@@ -37,6 +38,7 @@ struct InputArgs {
     if (!axes.empty()) ro.axes = parse_axes("--axes", axes);
     ro.log.topic = topic;
     ro.log.instance = instance;
+    ro.log.autopilot_corrected = autopilot_corrected;
     return ro;
   }
 
@@ -57,11 +59,17 @@ inline void add_input_options(CLI::App* cmd, InputArgs* a) {
                 "Skip and count unreadable rows instead of stopping at the first");
   cmd->add_option("--topic", a->topic,
                   "A log's magnetometer topic: sensor_mag (raw), vehicle_magnetometer or\n"
-                  "sensor_combined (PX4 ULog); needed when the log holds several");
+                  "sensor_combined (PX4 ULog); needed when the log holds several.\n"
+                  "An ArduPilot DataFlash log has one: MAG");
   cmd->add_option("--instance", a->instance,
                   "The instance of that topic (ULog multi_id, 0 = the first); needed when\n"
-                  "the log holds several")
+                  "the log holds several. DataFlash: the MAG instance (default 0, ArduPilot's\n"
+                  "first compass)")
       ->check(CLI::Range(0, 255));
+  cmd->add_flag("--autopilot-corrected", a->autopilot_corrected,
+                "ArduPilot DataFlash: read MAG as logged, with ArduPilot's stored calibration\n"
+                "(COMPASS_OFS*, DIA*, ODI*, SCALE*, motor compensation) applied, instead of\n"
+                "undoing it with the log's parameters");
 }
 
 }  // namespace magcal::cli

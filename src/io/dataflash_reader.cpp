@@ -337,7 +337,7 @@ class Parser {
     if (src.ensure(2) < 2 || src.data()[0] != kHead1 || src.data()[1] != kHead2) {
       const std::size_t n = std::min<std::size_t>(src.ensure(3), 3);
       throw InputError(
-          InputErrorKind::kNotText, display_, 0, 0,
+          InputErrorKind::kBadLog, display_, 0, 0,
           fmt::format("byte 0: found {}, expected the DataFlash message header 0xA3 0x95 (an "
                       "ArduPilot .BIN log starts with an FMT message: 0xA3 0x95 0x80); check that "
                       "this is the log",
@@ -436,7 +436,7 @@ class Parser {
   }
 
   [[noreturn]] void bad_fmt(std::uint64_t at, const std::string& what) const {
-    throw InputError(InputErrorKind::kNotText, display_, 0, 0,
+    throw InputError(InputErrorKind::kBadLog, display_, 0, 0,
                      fmt::format("byte {}: {}; the log is damaged or not an ArduPilot DataFlash "
                                  "log",
                                  at, what));
@@ -731,7 +731,7 @@ void Parser::undo_correction(std::vector<MagSample>& samples, int instance) {
     const double det = c.matrix().determinant();
     if (!std::isfinite(det) || std::abs(det) < 1e-9 || !c.offsets.allFinite())
       throw InputError(
-          InputErrorKind::kBadRow, display_, 0, 0,
+          InputErrorKind::kBadLog, display_, 0, 0,
           fmt::format("byte {}: found compass parameters that cannot be undone ({}, {} and {}: "
                       "offsets ({}, {}, {}), soft-iron determinant {}), expected finite offsets "
                       "and an invertible matrix; read the values as corrected instead",
@@ -843,7 +843,7 @@ DataflashLog Parser::finish() {
     for (const auto& [i, v] : mags_)
       held += fmt::format("{}{} ({} messages)", held.empty() ? "" : ", ", i, v.size());
     throw InputError(
-        InputErrorKind::kBadColumns, display_, 0, 0,
+        InputErrorKind::kAmbiguousSeries, display_, 0, 0,
         fmt::format("found no MAG instance {}, expected one the log holds: {}", instance, held));
   }
   log_.instance = instance;

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <utility>
 
+#include "magcal/io/dataflash_reader.hpp"
 #include "magcal/io/input_error.hpp"
 #include "magcal/io/timed_series.hpp"
 #include "magcal/io/ulog_reader.hpp"
@@ -88,10 +89,18 @@ LogSamples read_log(const std::string& path, InputFormat format, const LogSelect
   switch (format) {
     case InputFormat::kUlog:
       return read_ulog(path, selection);
-    case InputFormat::kDataflash:
-      throw InputError(InputErrorKind::kUnsupportedFormat, display(path), 0, 0,
-                       "this is an ArduPilot DataFlash log (.BIN), which this build cannot read "
-                       "yet; export its MAG messages to CSV (e.g. with mavlogdump) and read that");
+    case InputFormat::kDataflash: {
+      if (!selection.topic.empty() && !iequal(selection.topic, "MAG"))
+        throw InputError(InputErrorKind::kAmbiguousSeries, display(path), 0, 0,
+                         fmt::format("found the topic '{}' for an ArduPilot DataFlash log, "
+                                     "expected MAG (its compass messages; choose a compass by "
+                                     "its instance)",
+                                     selection.topic));
+      DataflashOptions o;
+      if (selection.instance) o.instance = static_cast<int>(*selection.instance);
+      o.autopilot_corrected = selection.autopilot_corrected;
+      return std::move(read_dataflash(path, o).samples);
+    }
     case InputFormat::kSerialCapture:
       throw InputError(InputErrorKind::kUnsupportedFormat, display(path), 0, 0,
                        "this is a serial capture (MotionCal 'Raw:' or Adafruit 'Uni:' lines), "

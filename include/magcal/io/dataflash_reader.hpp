@@ -89,12 +89,12 @@ struct DataflashLog {
 };
 
 /// Reads the DataFlash log at `path` ("-" reads standard input, named "<stdin>"). Throws
-/// InputError (kind kCannotOpen, kReadFailed; kNotText when the file does not start with a
-/// DataFlash message or an FMT message is malformed; kNoData when it holds no MAG message;
-/// kBadColumns when the requested instance is absent), each "FILE: byte OFFSET: found ...,
-/// expected ...". A log that ends inside a message is read up to its last whole message, with
-/// a warning; bytes between messages that are not one are skipped up to the next 0xA3 0x95
-/// header, and the warning says how many.
+/// InputError: kCannotOpen, kReadFailed; kBadLog when the file does not start with a DataFlash
+/// message, an FMT message is malformed, or the compass parameters cannot be undone; kNoData when
+/// it holds no MAG message; kAmbiguousSeries when the requested instance is absent. Each says
+/// "FILE: byte OFFSET: found ..., expected ..." where an offset applies. A log that ends inside a
+/// message is read up to its last whole message, with a warning; bytes between messages that are
+/// not one are skipped up to the next 0xA3 0x95 header, and a warning says how many.
 DataflashLog read_dataflash(const std::string& path, const DataflashOptions& options = {});
 
 }  // namespace magcal::io

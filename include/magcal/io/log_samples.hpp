@@ -82,8 +82,13 @@ struct LogSelection {
   /// The topic or message name ("sensor_mag", "vehicle_magnetometer", "MAG"); "" = the reader's
   /// default order, an InputError (kind kAmbiguousSeries) where that is not unique.
   std::string topic;
-  /// The instance (ULog multi_id, DataFlash instance field); nullopt = the only one there is.
+  /// The instance (ULog multi_id, DataFlash instance field); nullopt = the only one there is
+  /// (DataFlash: instance 0, ArduPilot's first compass, when the log holds several).
   std::optional<unsigned> instance;
+  /// DataFlash: keep MAG as logged, with ArduPilot's stored calibration applied
+  /// (mag_already_corrected), instead of undoing it with the log's parameters. Other formats
+  /// ignore it.
+  bool autopilot_corrected = false;
 };
 
 /// The format of an input from its first bytes (up to 4096 of them; fewer at a short file).
