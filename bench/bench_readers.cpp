@@ -2,10 +2,11 @@
 // Run: build/bench/bench_readers (figures in docs/performance.md, "Readers").
 //
 // The same N synthetic samples (magnetometer, accelerometer, gyroscope, time) are written once as
-// a CSV file and as a PX4 ULog (sensor_mag plus sensor_combined, one message of each per sample,
-// as PX4's logger writes them); each benchmark reads its file whole and reports bytes/s of the
-// file and samples/s. Another log format is one more writer and one BENCHMARK_CAPTURE line
-// (kReaders below).
+// a CSV file, as a PX4 ULog (sensor_mag plus sensor_combined, one message of each per sample,
+// as PX4's logger writes them) and as an ArduPilot DataFlash log (MAG and IMU, one message of each
+// per sample, in ArduPilot 4.x's layouts, with the COMPASS_* parameters the reader undoes); each
+// benchmark reads its file whole and reports bytes/s of the file and samples/s. Another log format
+// is one more writer and one BENCHMARK_CAPTURE line (kReaders below).
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -19,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "magcal/io/dataflash_reader.hpp"
 #include "magcal/io/read_input.hpp"
 #include "magcal/io/sample_reader.hpp"
 #include "magcal/io/ulog_reader.hpp"
@@ -131,12 +133,77 @@ std::string write_ulog() {
   return p.string();
 }
 
+void dataflash_fmt(std::string* b, std::uint8_t type, const char* name, const char* format,
+                   const char* columns, std::uint8_t length) {
+  auto padded = [](const char* t, std::size_t n) {
+    std::string s(t);
+    s.resize(n, '\0');
+    return s;
+  };
+  *b += "\xA3\x95\x80";
+  put(b, type);
+  put(b, length);
+  *b += padded(name, 4) + padded(format, 16) + padded(columns, 64);
+}
+
+std::string write_dataflash() {
+  std::string b;
+  dataflash_fmt(&b, 128, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns", 89);
+  dataflash_fmt(&b, 64, "PARM", "QNf", "TimeUS,Name,Value", 31);
+  dataflash_fmt(&b, 65, "MAG", "QBhhhhhhhhhBI",
+                "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S", 35);
+  dataflash_fmt(&b, 66, "IMU", "QBffffffIIfBBHH",
+                "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,EG,EA,T,GH,AH,GHz,AHz", 54);
+  const std::pair<const char*, float> params[] = {
+      {"COMPASS_OFS_X", -40.f}, {"COMPASS_OFS_Y", 25.f},   {"COMPASS_OFS_Z", 12.f},
+      {"COMPASS_DIA_X", 1.02f}, {"COMPASS_DIA_Y", 0.98f},  {"COMPASS_DIA_Z", 1.01f},
+      {"COMPASS_ODI_X", 0.01f}, {"COMPASS_ODI_Y", -0.02f}, {"COMPASS_ODI_Z", 0.005f},
+      {"COMPASS_SCALE", 1.05f}};
+  for (const auto& [name, value] : params) {
+    b += "\xA3\x95\x40";
+    put(&b, std::uint64_t{1000});
+    std::string n(name);
+    n.resize(16, '\0');
+    b += n;
+    put(&b, value);
+  }
+  for (const Sample& s : samples()) {
+    const auto t = static_cast<std::uint64_t>(std::llround(s.t_s * 1e6)) + 1000;
+    b += "\xA3\x95\x41";
+    put(&b, t);
+    put(&b, std::uint8_t{0});
+    for (int k = 0; k < 3; ++k) put(&b, static_cast<std::int16_t>(s.mag[k] * 1000));  // mG
+    for (const std::int16_t v : {-40, 25, 12, 0, 0, 0}) put(&b, v);
+    put(&b, std::uint8_t{1});
+    put(&b, static_cast<std::uint32_t>(t));
+    b += "\xA3\x95\x42";
+    put(&b, t);
+    put(&b, std::uint8_t{0});
+    for (int k = 0; k < 3; ++k) put(&b, static_cast<float>(s.gyro[k]));
+    for (int k = 0; k < 3; ++k) put(&b, static_cast<float>(s.accel[k]));
+    put(&b, std::uint32_t{0});
+    put(&b, std::uint32_t{0});
+    put(&b, 25.0f);
+    put(&b, std::uint8_t{1});
+    put(&b, std::uint8_t{1});
+    put(&b, std::uint16_t{1000});
+    put(&b, std::uint16_t{1000});
+  }
+  const fs::path p = folder() / "samples.BIN";
+  std::ofstream(p, std::ios::binary).write(b.data(), static_cast<std::streamsize>(b.size()));
+  return p.string();
+}
+
 const std::string& csv_file() {
   static const std::string p = write_csv();
   return p;
 }
 const std::string& ulog_file() {
   static const std::string p = write_ulog();
+  return p;
+}
+const std::string& dataflash_file() {
+  static const std::string p = write_dataflash();
   return p;
 }
 
@@ -175,6 +242,9 @@ using ReadFn = std::size_t (*)(const std::string&);
 std::size_t read_ulog_samples(const std::string& p) {
   return magcal::io::read_ulog(p).mag.values.size();
 }
+std::size_t read_dataflash_samples(const std::string& p) {
+  return magcal::io::read_dataflash(p).samples.mag.values.size();
+}
 
 void BM_Log(benchmark::State& st, WriteFn file, ReadFn read) {
   std::size_t n = 0;
@@ -199,6 +269,10 @@ BENCHMARK(BM_CsvNext)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CsvReadAll)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Log, ulog, &ulog_file, &read_ulog_samples)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_LogThroughInputReader, ulog, &ulog_file)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Log, dataflash, &dataflash_file, &read_dataflash_samples)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_LogThroughInputReader, dataflash, &dataflash_file)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -12,9 +12,6 @@
 //     row carries one value for each.
 // The input reaches the reader as a file: a memfd opened through /proc/self/fd, so that nothing
 // touches the disk.
-#include <sys/mman.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -27,7 +24,12 @@
 #include "magcal/io/input_error.hpp"
 #include "magcal/io/sample_reader.hpp"
 
+#include "memfd_input.hpp"
+
 namespace {
+
+using magcal::fuzz::input_path;
+using magcal::fuzz::set_input;
 
 struct Outcome {
   std::vector<magcal::io::Row> rows;
@@ -37,29 +39,6 @@ struct Outcome {
 [[noreturn]] void die(const char* what, const std::string& detail) {
   std::fprintf(stderr, "fuzz_sample_reader: property violated: %s\n%s\n", what, detail.c_str());
   std::abort();
-}
-
-const std::string& input_path() {
-  static const std::string path = [] {
-    const int fd = ::memfd_create("magcal-fuzz", 0);
-    if (fd < 0) {
-      std::perror("memfd_create");
-      std::abort();
-    }
-    return "/proc/self/fd/" + std::to_string(fd);
-  }();
-  return path;
-}
-
-void set_input(const std::uint8_t* data, std::size_t size) {
-  static const int fd = std::stoi(input_path().substr(14));
-  if (::ftruncate(fd, 0) != 0) std::abort();
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t n = ::pwrite(fd, data + done, size - done, static_cast<off_t>(done));
-    if (n <= 0) std::abort();
-    done += static_cast<std::size_t>(n);
-  }
 }
 
 Outcome read_all(const magcal::io::ReaderOptions& options) {
