@@ -3,13 +3,15 @@
 // Beyond "no crash, no hang, no leak, no undefined behaviour", it checks properties the reader
 // documents (docs/formats.md, "ArduPilot DataFlash"), so that a wrong answer is a finding too:
 //   - the only exception for bad input is InputError, and its what() starts with the file name;
-//   - every series holds finite values, one time and one byte offset per value, the offsets
+//   - every series holds finite values and times, one time and one byte offset per value, the
+//   offsets
 //     increasing and inside the bytes read; the skipped bytes are no more than the bytes read;
 //   - the read buffer's size does not change the result: 512 bytes (messages straddle refills)
 //     and 64 KiB give the same samples, warnings and error;
 //   - keeping ArduPilot's correction reads the same MAG messages (the same byte offsets) whenever
 //     undoing it succeeds and leaves no value out.
 // The input reaches the reader as a file: a memfd opened through /proc/self/fd.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -41,7 +43,8 @@ void check_series(const magcal::io::LogSeries& s, std::uint64_t bytes_read, cons
   if (s.time_s.size() != s.values.size() || s.byte_offsets.size() != s.values.size())
     die("a series without one time and one offset per value", name);
   for (std::size_t i = 0; i < s.values.size(); ++i) {
-    if (!s.values[i].allFinite()) die("a value that is not finite", name);
+    if (!s.values[i].allFinite() || !std::isfinite(s.time_s[i]))
+      die("a value or a time that is not finite", name);
     if (s.byte_offsets[i] + 3 > bytes_read) die("an offset outside the bytes read", name);
     if (i > 0 && s.byte_offsets[i] <= s.byte_offsets[i - 1]) die("offsets do not increase", name);
   }

@@ -546,13 +546,17 @@ class Parser {
     const double v = num(l, p, l.instance);
     return std::isfinite(v) && v >= 0 && v < 256 ? static_cast<int>(v) : 0;
   }
+  /// The message's time in microseconds; a message without a time field (or with a float one
+  /// that is not finite) takes the last time the log gave, so that times are always finite.
   double time_us(const Layout& l, const unsigned char* p) {
-    if (l.time < 0) return std::numeric_limits<double>::quiet_NaN();
+    if (l.time < 0) return last_time_us_;
     const double t = num(l, p, l.time) * l.time_to_us;
+    if (!std::isfinite(t)) return last_time_us_;
     if (!have_origin_) {
       origin_us_ = t;
       have_origin_ = true;
     }
+    last_time_us_ = t;
     return t;
   }
 
@@ -648,7 +652,7 @@ class Parser {
   std::uint64_t last_skip_end_ = 0;
   bool resyncing_ = false;  ///< bytes were just skipped
   std::uint64_t nonfinite_ = 0, first_nonfinite_ = 0;
-  double origin_us_ = 0;
+  double origin_us_ = 0, last_time_us_ = 0;
   bool have_origin_ = false;
   std::map<int, std::vector<MagSample>> mags_;
   std::map<int, Triad> imu_accel_, imu_gyro_, acc_, gyr_;
