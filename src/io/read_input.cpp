@@ -10,6 +10,7 @@
 #include <array>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -83,7 +84,18 @@ InputFormat detect_file_format(const std::string& path) {
   return detect_format(std::span<const unsigned char>(head.data(), static_cast<std::size_t>(got)));
 }
 
-// The one dispatch: a reader per log format.
+namespace {
+
+/// The formats the delimited-text reader reads. Serial captures are among them until their own
+/// reader is plugged in (it finds the magnetometer of a 'Raw:' line with --columns 7,8,9): then
+/// this is kDelimitedText alone, and read_log gets the reader's line.
+bool read_as_text(InputFormat f) {
+  return f == InputFormat::kDelimitedText || f == InputFormat::kSerialCapture;
+}
+
+}  // namespace
+
+// The one dispatch: one line per log format.
 LogSamples read_log(const std::string& path, InputFormat format, const LogSelection& selection) {
   switch (format) {
     case InputFormat::kUlog:
@@ -250,9 +262,18 @@ struct InputReader::Impl {
     for (std::size_t k = 0; k < extra_cols.size(); ++k)
       row.extra[k] =
           extra_cols[k] ? values[*extra_cols[k]] : std::numeric_limits<double>::quiet_NaN();
+    // The shortest text that reads back as the value: as a float where the value is one (a log's
+    // float fields), else as a double.
     text_line.clear();
-    for (std::size_t k = 0; k < values.size(); ++k)
-      fmt::format_to(std::back_inserter(text_line), "{}{:.9g}", k ? "," : "", values[k]);
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      if (k > 0) text_line += ',';
+      char buf[32];
+      const double v = values[k];
+      const auto f = static_cast<float>(v);
+      const auto r = static_cast<double>(f) == v ? std::to_chars(buf, buf + sizeof buf, f)
+                                                 : std::to_chars(buf, buf + sizeof buf, v);
+      text_line.append(buf, r.ptr);
+    }
     row.text = text_line;
     return true;
   }
@@ -262,10 +283,7 @@ InputReader::InputReader(const std::string& path, ReaderOptions options)
     : impl_(std::make_unique<Impl>()) {
   impl_->name = display(path);
   impl_->format = detect_file_format(path);
-  // Serial captures are read by the delimited-text reader until their own reader is plugged in
-  // (it finds the magnetometer of a 'Raw:' line with --columns 7,8,9).
-  if (impl_->format == InputFormat::kDelimitedText ||
-      impl_->format == InputFormat::kSerialCapture) {
+  if (read_as_text(impl_->format)) {
     impl_->text.emplace(path, std::move(options));
     return;
   }
