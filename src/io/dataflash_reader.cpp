@@ -7,6 +7,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -64,10 +65,18 @@ int field_size(char t) {
   }
 }
 
-std::uint64_t little_endian(const unsigned char* p, int bytes) {
-  std::uint64_t v = 0;
-  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | p[i];
-  return v;
+/// The unsigned little-endian integer of `Bytes` bytes at p (a copy on a little-endian host).
+template <int Bytes>
+std::uint64_t little_endian(const unsigned char* p) {
+  if constexpr (std::endian::native == std::endian::little) {
+    std::uint64_t v = 0;
+    std::memcpy(&v, p, Bytes);
+    return v;
+  } else {
+    std::uint64_t v = 0;
+    for (int i = Bytes - 1; i >= 0; --i) v = (v << 8) | p[i];
+    return v;
+  }
 }
 
 template <typename Signed, typename Unsigned>
@@ -85,35 +94,35 @@ double field_value(char t, const unsigned char* p) {
     case 'M':
       return p[0];
     case 'h':
-      return as_signed<std::int16_t, std::uint16_t>(little_endian(p, 2));
+      return as_signed<std::int16_t, std::uint16_t>(little_endian<2>(p));
     case 'H':
-      return static_cast<double>(little_endian(p, 2));
+      return static_cast<double>(little_endian<2>(p));
     case 'c':
-      return as_signed<std::int16_t, std::uint16_t>(little_endian(p, 2)) / 100.0;
+      return as_signed<std::int16_t, std::uint16_t>(little_endian<2>(p)) / 100.0;
     case 'C':
-      return static_cast<double>(little_endian(p, 2)) / 100.0;
+      return static_cast<double>(little_endian<2>(p)) / 100.0;
     case 'i':
-      return as_signed<std::int32_t, std::uint32_t>(little_endian(p, 4));
+      return as_signed<std::int32_t, std::uint32_t>(little_endian<4>(p));
     case 'I':
-      return static_cast<double>(little_endian(p, 4));
+      return static_cast<double>(little_endian<4>(p));
     case 'e':
-      return as_signed<std::int32_t, std::uint32_t>(little_endian(p, 4)) / 100.0;
+      return as_signed<std::int32_t, std::uint32_t>(little_endian<4>(p)) / 100.0;
     case 'E':
-      return static_cast<double>(little_endian(p, 4)) / 100.0;
+      return static_cast<double>(little_endian<4>(p)) / 100.0;
     case 'L':
-      return as_signed<std::int32_t, std::uint32_t>(little_endian(p, 4)) * 1e-7;
+      return as_signed<std::int32_t, std::uint32_t>(little_endian<4>(p)) * 1e-7;
     case 'q':
-      return static_cast<double>(static_cast<std::int64_t>(little_endian(p, 8)));
+      return static_cast<double>(static_cast<std::int64_t>(little_endian<8>(p)));
     case 'Q':
-      return static_cast<double>(little_endian(p, 8));
+      return static_cast<double>(little_endian<8>(p));
     case 'f': {
-      const auto bits = static_cast<std::uint32_t>(little_endian(p, 4));
+      const auto bits = static_cast<std::uint32_t>(little_endian<4>(p));
       float f;
       std::memcpy(&f, &bits, sizeof f);
       return f;
     }
     case 'd': {
-      const std::uint64_t bits = little_endian(p, 8);
+      const std::uint64_t bits = little_endian<8>(p);
       double d;
       std::memcpy(&d, &bits, sizeof d);
       return d;
@@ -743,16 +752,16 @@ void Parser::undo_correction(std::vector<MagSample>& samples, int instance) {
                       fmt_num(c.offsets.y()), fmt_num(c.offsets.z()), fmt_num(det)));
   }
 
+  // (M s)^-1 once per set of parameters (the matrix is checked invertible above), not a solve
+  // per sample.
+  std::vector<Eigen::Matrix3d> inverses;
+  for (const auto& c : epochs) inverses.push_back((c.matrix() * c.scale).inverse());
   std::size_t e = 0;
   for (auto& s : samples) {
     while (e < changes.size() && changes[e] <= s.seq) ++e;
-    if (have_offsets) {
-      s.logged = epochs[e].undo(s.logged, s.motor);
-    } else {
-      ArdupilotCompassCorrection c = epochs[e];
-      c.offsets = s.ofs;  // each sample's logged offsets
-      s.logged = c.undo(s.logged, s.motor);
-    }
+    // Without COMPASS_OFS parameters, each sample's logged offsets.
+    const Eigen::Vector3d& o = have_offsets ? epochs[e].offsets : s.ofs;
+    s.logged = inverses[e] * (s.logged - s.motor) - o;
   }
 
   // Which parameters and values: the user needs to know that these were taken out (and that an
@@ -874,6 +883,9 @@ DataflashLog Parser::finish() {
     undo_correction(samples, instance);
   }
   out.mag.source = fmt::format("MAG[{}]", instance);
+  out.mag.values.reserve(samples.size());
+  out.mag.time_s.reserve(samples.size());
+  out.mag.byte_offsets.reserve(samples.size());
   for (const auto& s : samples) {
     if (!finite(s.logged, s.offset)) continue;
     out.mag.values.push_back(s.logged);
