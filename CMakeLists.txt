@@ -141,6 +141,7 @@ if(MAGCAL_BUILD_IO)
                      src/io/timed_series.cpp
                      src/io/stream_lines.cpp
                      src/io/serial_capture.cpp
+                     src/io/dataflash_reader.cpp
                      src/io/svg_plot.cpp
                      src/io/sha256.cpp
                      src/io/html_report.cpp

@@ -112,6 +112,7 @@ if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io
     io/test_sample_reader.cpp
     io/test_ulog_reader.cpp
+    io/test_dataflash_reader.cpp
     io/test_calibration_json.cpp
     io/test_atomic_file.cpp
     io/test_simulate.cpp
@@ -140,7 +141,8 @@ if(MAGCAL_BUILD_IO)
 
   # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
   # the fuzzer once found stays fixed, in the normal and in the sanitizer build.
-  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json fuzz_serial_capture fuzz_ulog_reader)
+  foreach(_fuzzer fuzz_sample_reader fuzz_calibration_json fuzz_serial_capture fuzz_ulog_reader
+                  fuzz_dataflash_reader)
     add_executable(replay_${_fuzzer} ${PROJECT_SOURCE_DIR}/fuzz/${_fuzzer}.cpp
                                      ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
     target_link_libraries(replay_${_fuzzer} PRIVATE magcal::io)
@@ -156,6 +158,10 @@ if(MAGCAL_BUILD_IO)
            COMMAND replay_fuzz_ulog_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/ulog
                    ${CMAKE_CURRENT_SOURCE_DIR}/data/px4
                    ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_ulog_reader)
+  add_test(NAME replay_fuzz_dataflash_reader
+           COMMAND replay_fuzz_dataflash_reader ${CMAKE_CURRENT_SOURCE_DIR}/data/dataflash
+                   ${PROJECT_SOURCE_DIR}/fuzz/seeds/fuzz_dataflash_reader
+                   ${PROJECT_SOURCE_DIR}/fuzz/regressions/fuzz_dataflash_reader)
   add_test(NAME replay_fuzz_calibration_json
            COMMAND replay_fuzz_calibration_json ${CMAKE_CURRENT_SOURCE_DIR}/data/json
                    ${CMAKE_CURRENT_SOURCE_DIR}/bad_input
@@ -168,10 +174,12 @@ if(MAGCAL_BUILD_CLI)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
 
-  magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp cli/test_export_cli.cpp)
+  magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp cli/test_export_cli.cpp
+                  cli/test_dataflash_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                                                MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")
-  target_link_libraries(test_cli PRIVATE Eigen3::Eigen)  # support/poses.hpp
+  # support/poses.hpp; magcal::core for support/dataflash_writer.hpp (the calibration type)
+  target_link_libraries(test_cli PRIVATE Eigen3::Eigen magcal::core)
   add_dependencies(test_cli magcal)
 
   magcal_add_test(test_option_vocabulary cli/test_option_vocabulary.cpp)

@@ -537,14 +537,14 @@ TEST(ReadInput, LogAsATable) {
   ASSERT_TRUE(t.next(row));
   EXPECT_EQ(row.mag, Eigen::Vector3d(1, 2, 3));
   EXPECT_EQ(t.log(), nullptr);
-  // A DataFlash log: not readable by this build yet, said clearly.
+  // A DataFlash log goes to the DataFlash reader (this one ends inside its first FMT message).
   const auto bin = dir.write("00000042.BIN", std::string("\xA3\x95\x80\x59\x80", 5));
   try {
     magcal::io::InputReader d(bin.string(), {});
     ADD_FAILURE();
   } catch (const InputError& e) {
-    EXPECT_EQ(e.kind(), InputErrorKind::kUnsupportedFormat);
-    EXPECT_TRUE(has(e.what(), "ArduPilot DataFlash log (.BIN), which this build cannot read yet"));
+    EXPECT_EQ(e.kind(), InputErrorKind::kNoData);
+    EXPECT_TRUE(has(e.what(), "found no MAG message in 5 bytes")) << e.what();
   }
 }
 
