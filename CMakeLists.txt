@@ -166,6 +166,7 @@ if(MAGCAL_BUILD_CLI)
   add_executable(magcal
                  src/cli/main.cpp
                  src/cli/fit_command.cpp
+                 src/cli/batch_command.cpp
                  src/cli/apply_command.cpp
                  src/cli/field_command.cpp
                  src/cli/heading_command.cpp
@@ -191,10 +192,73 @@ elseif(DEFINED CACHE{MAGCAL_BUILD_CLI} AND "$CACHE{MAGCAL_BUILD_CLI}" AND NOT MA
   message(STATUS "magcal: not building the CLI: MAGCAL_BUILD_CLI needs MAGCAL_BUILD_IO")
 endif()
 
+# ---------------------------------------------------------------------------------------------
+# The Python module `magcal` (python/, docs/python.md): pybind11 around magcal::pipeline. It
+# targets one interpreter, Python3_EXECUTABLE (default /usr/bin/python3, Debian's, where
+# python3-numpy, python3-dask and python3-pytest live; a PYTHON_EXECUTABLE given instead is
+# taken; -DPython3_EXECUTABLE=... for another). Its pytest suite and `cmake --install` use the
+# same interpreter. When that interpreter, its headers or pybind11 are missing the module is off,
+# with a message; the configure goes on.
+if(MAGCAL_BUILD_IO AND MAGCAL_MASTER_PROJECT)
+  if(NOT DEFINED Python3_EXECUTABLE)
+    if(DEFINED PYTHON_EXECUTABLE)
+      set(Python3_EXECUTABLE "${PYTHON_EXECUTABLE}" CACHE FILEPATH "The Python of the module")
+    else()
+      set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python of the module")
+    endif()
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(_magcal_python_default ON)
+  else()
+    set(_magcal_python_default OFF)
+    message(STATUS "magcal: the Python module is off: ${Python3_EXECUTABLE} with its headers "
+                   "(python3-dev) and pybind11 (pybind11-dev) were not all found; give "
+                   "-DPython3_EXECUTABLE=/path/to/python3 for another interpreter")
+  endif()
+  option(MAGCAL_BUILD_PYTHON "Build the Python module magcal (needs pybind11 and Python 3)"
+         ${_magcal_python_default})
+  if(MAGCAL_BUILD_PYTHON AND NOT _magcal_python_default)
+    message(STATUS "magcal: MAGCAL_BUILD_PYTHON is ON but Python 3 or pybind11 is missing: off")
+    set(MAGCAL_BUILD_PYTHON OFF)
+  endif()
+endif()
+if(MAGCAL_BUILD_PYTHON)
+  # The module links the static libraries, so they are built position-independent.
+  set_target_properties(magcal_core magcal_io magcal_pipeline
+                        PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # One translation unit: pybind11 is heavy to compile.
+  pybind11_add_module(magcal_python MODULE NO_EXTRAS python/magcal_module.cpp)
+  target_link_libraries(magcal_python PRIVATE magcal::pipeline magcal::io magcal::core
+                                              nlohmann_json::nlohmann_json)
+  target_compile_options(magcal_python PRIVATE ${MAGCAL_WARNINGS})
+  target_compile_definitions(magcal_python PRIVATE MAGCAL_VERSION="${PROJECT_VERSION}")
+  # build/python/ holds the module and its stub: PYTHONPATH=build/python imports it.
+  set(MAGCAL_PYTHON_DIR ${PROJECT_BINARY_DIR}/python)
+  set_target_properties(magcal_python PROPERTIES OUTPUT_NAME magcal
+                        LIBRARY_OUTPUT_DIRECTORY ${MAGCAL_PYTHON_DIR})
+  configure_file(python/magcal.pyi ${MAGCAL_PYTHON_DIR}/magcal.pyi COPYONLY)
+  # Installed under the prefix into the interpreter's site-packages path (with the default
+  # prefix /usr/local: /usr/local/lib/python3.X/dist-packages on Debian).
+  string(REGEX MATCH "lib/python3[.0-9]*/(dist|site)-packages$" _magcal_site "${Python3_SITEARCH}")
+  if(NOT _magcal_site)
+    set(_magcal_site lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages)
+  endif()
+  set(MAGCAL_PYTHON_INSTALL_DIR ${_magcal_site}
+      CACHE STRING "Where cmake --install puts the Python module, relative to the prefix")
+  if(MAGCAL_INSTALL)
+    install(TARGETS magcal_python LIBRARY DESTINATION ${MAGCAL_PYTHON_INSTALL_DIR})
+    install(FILES python/magcal.pyi DESTINATION ${MAGCAL_PYTHON_INSTALL_DIR})
+  endif()
+endif()
+
 get_property(MAGCAL_LIBRARY_COMPONENTS GLOBAL PROPERTY MAGCAL_LIBRARY_COMPONENTS)
 list(JOIN MAGCAL_LIBRARY_COMPONENTS ", " _magcal_libraries)
 message(STATUS "magcal ${PROJECT_VERSION}: libraries ${_magcal_libraries}; CLI "
-               "${MAGCAL_BUILD_CLI}; tests ${MAGCAL_BUILD_TESTS}; -Werror ${MAGCAL_WERROR}")
+               "${MAGCAL_BUILD_CLI}; Python ${MAGCAL_BUILD_PYTHON}; tests ${MAGCAL_BUILD_TESTS}; -Werror ${MAGCAL_WERROR}")
 
 if(MAGCAL_BUILD_TESTS)
   enable_testing()

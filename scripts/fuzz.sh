@@ -15,6 +15,7 @@ command -v clang++ > /dev/null || { echo "fuzz: clang++ is missing (scripts/setu
 mkdir -p build-fuzz
 CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGCAL_BUILD_FUZZERS=ON \
   -DMAGCAL_BUILD_TESTS=OFF -DMAGCAL_BUILD_BENCH=OFF -DMAGCAL_BUILD_EXAMPLES=OFF \
+  -DMAGCAL_BUILD_PYTHON=OFF \
   -DMAGCAL_INSTALL=OFF > build-fuzz/configure.log 2>&1 ||
   { cat build-fuzz/configure.log; exit 1; }
 cmake --build build-fuzz -j2 --target fuzz_sample_reader fuzz_calibration_json

@@ -20,7 +20,7 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
   -DMAGCAL_BUILD_TESTS=ON -DMAGCAL_BUILD_SLOW_TESTS=ON -DMAGCAL_BUILD_BENCH=OFF \
-  -DMAGCAL_BUILD_EXAMPLES=ON \
+  -DMAGCAL_BUILD_EXAMPLES=ON -DMAGCAL_BUILD_PYTHON=OFF \
   -DMAGCAL_INSTALL=OFF > build-asan/configure.log 2>&1 ||
   { cat build-asan/configure.log; exit 1; }
 cmake --build build-asan -j2

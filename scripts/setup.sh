@@ -15,7 +15,8 @@ cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config ccache libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev
           libssl-dev libgtest-dev libgmock-dev libbenchmark-dev time bc clang libclang-rt-14-dev
-          python3 chromium)
+          python3 chromium pybind11-dev python3-pybind11 python3-dev python3-numpy python3-dask
+          python3-distributed python3-pytest)
 apt_lock_timeout_s=300
 
 # apt_get ARGS...: apt-get ARGS as root, waiting for the package lock (see above).

@@ -246,6 +246,23 @@ if(MAGCAL_BUILD_CLI)
   add_dependencies(test_faults magcal)
 endif()
 
+# The Python module (python/, docs/python.md) with pytest, by the module's interpreter: against
+# the CLI on the same files, simulated truths and bad arrays (seconds); the Dask fleet example on
+# 20 simulated logs against their truths and `magcal batch` (slow).
+if(MAGCAL_BUILD_PYTHON AND MAGCAL_BUILD_CLI)
+  set(_pytest ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider)
+  set(_pytest_env PYTHONPATH=${MAGCAL_PYTHON_DIR} MAGCAL_CLI=$<TARGET_FILE:magcal>
+                  PYTHONDONTWRITEBYTECODE=1)
+  add_test(NAME python_module
+           COMMAND ${_pytest} -m "not slow" ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT "${_pytest_env}")
+  if(MAGCAL_BUILD_SLOW_TESTS)
+    add_test(NAME python_fleet_dask COMMAND ${_pytest} -m slow ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python_fleet_dask PROPERTIES ENVIRONMENT "${_pytest_env}" LABELS slow
+                         PROCESSORS 2 TIMEOUT 600)
+  endif()
+endif()
+
 # The build contract: an installed magcal is usable from another project through find_package.
 # (A slow test.)
 if(MAGCAL_BUILD_IO AND MAGCAL_INSTALL AND MAGCAL_BUILD_SLOW_TESTS)

@@ -26,6 +26,8 @@ void add_field_command(CLI::App& app, int* exit_code);
 void add_heading_command(CLI::App& app, int* exit_code);
 /// Registers `simulate` (synthetic recordings with a known truth).
 void add_simulate_command(CLI::App& app, int* exit_code);
+/// Registers `batch` (many files fitted at once, a calibration each and a summary CSV).
+void add_batch_command(CLI::App& app, int* exit_code);
 /// Registers `report` (the HTML report with plots).
 void add_report_command(CLI::App& app, int* exit_code);
 /// Registers `help [SUBCOMMAND]`, after the other subcommands: prints the help that

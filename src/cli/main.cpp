@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
       "  magcal fit data.csv                  fit the default model (ml, model chosen by BIC)\n"
       "  magcal fit data.csv --compare        every method side by side\n"
       "  magcal fit data.csv -o cal.json      save the calibration (written atomically)\n"
+      "  magcal batch logs/*.csv -d cals/     every file on every core, a summary CSV\n"
       "  magcal apply -c cal.json data.csv    calibrated samples as CSV\n"
       "  magcal heading -c cal.json data.csv  tilt-compensated compass heading as CSV\n"
       "  magcal report data.csv -o report.html  an HTML page with the plots\n\n"
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = magcal::cli::kExitOk;
   magcal::cli::add_fit_command(app, &exit_code);
+  magcal::cli::add_batch_command(app, &exit_code);
   magcal::cli::add_apply_command(app, &exit_code);
   magcal::cli::add_field_command(app, &exit_code);
   magcal::cli::add_heading_command(app, &exit_code);

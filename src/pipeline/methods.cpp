@@ -70,7 +70,7 @@ std::string selection_note(const MethodRun::ModelSelection& sel) {
 
 MethodRun run_ml(std::span<const Eigen::Vector3d> samples, const FitOptions& s) {
   if (s.model == ModelKind::kOffset2d) return run_circle(samples);
-  const io::ThreadRunner threads;
+  const io::ThreadRunner threads(s.tasks);
   core::MlFitOptions<double> o;
   o.runner = threads.get();
   if (s.max_iterations > 0) o.max_iterations = s.max_iterations;

@@ -63,6 +63,11 @@ struct FitOptions {
   int max_iterations = 0;          ///< 0 = the method's default (sphere-newton 50, ml 100)
   double tolerance = 0;            ///< step tolerance in normalised units; 0 = default 1e-10
   double forgetting_factor = 1.0;  ///< ellipsoid-rls, in (0, 1]
+  /// ml: how many chunks each pass over the samples is split into, each on a thread of its own
+  /// (0 = one per hardware thread, as the magcal CLI does; at most core::TaskRunner::kMaxTasks;
+  /// passes over fewer than 16,384 samples per chunk use fewer). The chunks' sums are added in
+  /// chunk order, so the result depends on this count (in the last bits), never on timing.
+  unsigned tasks = 0;
 };
 
 /// The largest FitOptions::max_iterations (valid: 0, the default, to this).
