@@ -241,9 +241,12 @@ if(MAGCAL_BUILD_PYTHON)
   set_target_properties(magcal_python PROPERTIES OUTPUT_NAME magcal
                         LIBRARY_OUTPUT_DIRECTORY ${MAGCAL_PYTHON_DIR})
   configure_file(python/magcal.pyi ${MAGCAL_PYTHON_DIR}/magcal.pyi COPYONLY)
-  # Installed under the prefix into the interpreter's site-packages path (with the default
-  # prefix /usr/local: /usr/local/lib/python3.X/dist-packages on Debian).
-  string(REGEX MATCH "lib/python3[.0-9]*/(dist|site)-packages$" _magcal_site "${Python3_SITEARCH}")
+  # Installed under the prefix into the interpreter's site-packages path (sysconfig's platlib:
+  # with the default prefix /usr/local, /usr/local/lib/python3.X/dist-packages on Debian).
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c
+                          "import sysconfig; print(sysconfig.get_path('platlib'))"
+                  OUTPUT_VARIABLE _magcal_platlib OUTPUT_STRIP_TRAILING_WHITESPACE)
+  string(REGEX MATCH "lib/python3[.0-9]*/(dist|site)-packages$" _magcal_site "${_magcal_platlib}")
   if(NOT _magcal_site)
     set(_magcal_site lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages)
   endif()
@@ -258,7 +261,8 @@ endif()
 get_property(MAGCAL_LIBRARY_COMPONENTS GLOBAL PROPERTY MAGCAL_LIBRARY_COMPONENTS)
 list(JOIN MAGCAL_LIBRARY_COMPONENTS ", " _magcal_libraries)
 message(STATUS "magcal ${PROJECT_VERSION}: libraries ${_magcal_libraries}; CLI "
-               "${MAGCAL_BUILD_CLI}; Python ${MAGCAL_BUILD_PYTHON}; tests ${MAGCAL_BUILD_TESTS}; -Werror ${MAGCAL_WERROR}")
+               "${MAGCAL_BUILD_CLI}; Python ${MAGCAL_BUILD_PYTHON}; tests ${MAGCAL_BUILD_TESTS}; "
+               "-Werror ${MAGCAL_WERROR}")
 
 if(MAGCAL_BUILD_TESTS)
   enable_testing()

@@ -247,17 +247,21 @@ if(MAGCAL_BUILD_CLI)
 endif()
 
 # The Python module (python/, docs/python.md) with pytest, by the module's interpreter: against
-# the CLI on the same files, simulated truths and bad arrays (seconds); the Dask fleet example on
-# 20 simulated logs against their truths and `magcal batch` (slow).
+# the CLI on the same files, simulated truths and bad arrays; `magcal batch` against `magcal fit`
+# (a few seconds each); the Dask fleet example on 20 simulated logs against their truths and
+# `magcal batch` (slow: a LocalCluster).
 if(MAGCAL_BUILD_PYTHON AND MAGCAL_BUILD_CLI)
   set(_pytest ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider)
   set(_pytest_env PYTHONPATH=${MAGCAL_PYTHON_DIR} MAGCAL_CLI=$<TARGET_FILE:magcal>
                   PYTHONDONTWRITEBYTECODE=1)
-  add_test(NAME python_module
-           COMMAND ${_pytest} -m "not slow" ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  set_tests_properties(python_module PROPERTIES ENVIRONMENT "${_pytest_env}")
+  foreach(_file module batch_cli)  # CTest python_module, python_batch_cli
+    add_test(NAME python_${_file}
+             COMMAND ${_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${_file}.py)
+    set_tests_properties(python_${_file} PROPERTIES ENVIRONMENT "${_pytest_env}")
+  endforeach()
   if(MAGCAL_BUILD_SLOW_TESTS)
-    add_test(NAME python_fleet_dask COMMAND ${_pytest} -m slow ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    add_test(NAME python_fleet_dask
+             COMMAND ${_pytest} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_fleet_dask.py)
     set_tests_properties(python_fleet_dask PROPERTIES ENVIRONMENT "${_pytest_env}" LABELS slow
                          PROCESSORS 2 TIMEOUT 600)
   endif()

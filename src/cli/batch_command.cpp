@@ -240,21 +240,9 @@ void add_batch_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--axes", args->in.axes, "Remap sensor axes, as in fit (e.g. x,-y,-z)");
   cmd->add_flag("--skip-bad-rows", args->in.skip_bad_rows,
                 "Skip and count unreadable rows instead of failing the file");
-  add_method_option(cmd, &args->fit.method, "Fitting method");
-  add_model_option(cmd, &args->fit.model);
-  add_field_strength_option(cmd, &args->fit.field_strength,
-                            "Scale W so that |m_cal| = F; default: det(W) = 1");
+  add_fit_flags(cmd, &args->fit);
   cmd->add_option("--robust", args->fit.robust, "ml: robust loss: auto, none, huber, cauchy")
       ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
-      ->capture_default_str();
-  cmd->add_flag("--fix-radius", args->fit.fix_radius,
-                "sphere-newton: hold the radius at --field-strength");
-  cmd->add_option("--max-iterations", args->fit.max_iterations,
-                  "Iteration limit of sphere-newton and ml (default 50 and 100)")
-      ->check(whole_number_within(0, pipeline::kMaxIterationsLimit, "0: the method's default"));
-  cmd->add_option("--tolerance", args->fit.tolerance, "Step tolerance (default 1e-10)");
-  cmd->add_option("--forgetting-factor", args->fit.forgetting_factor,
-                  "ellipsoid-rls: lambda in (0, 1]")
       ->capture_default_str();
   add_dip_option(cmd, &args->dip, "Inclination (deg) for the predicted heading error (60)");
   cmd->add_flag("--accept-poor", args->accept_poor,

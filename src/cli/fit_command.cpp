@@ -611,27 +611,6 @@ int run_fit(FitArgs a) {
   }
 }
 
-// Registers -m, --model, -F and the fitters' tuning options (iterations, tolerance, RLS
-// forgetting factor), in the --help order.
-void add_method_options(CLI::App* cmd, FitArgs* args) {
-  add_method_option(cmd, &args->fit.method, "Fitting method");
-  add_model_option(cmd, &args->fit.model);
-  add_field_strength_option(cmd, &args->fit.field_strength,
-                            "Scale W so that |m_cal| = F (e.g. 50 for uT, 1 for unit vectors); "
-                            "default:\ndet(W) = 1 and F in the input's units");
-  cmd->add_flag("--fix-radius", args->fit.fix_radius,
-                "sphere-newton: hold the radius at --field-strength instead of fitting it");
-  cmd->add_option("--max-iterations", args->fit.max_iterations,
-                  "Iteration limit of sphere-newton and ml (default 50 and 100)")
-      ->check(whole_number_within(0, pipeline::kMaxIterationsLimit, "0: the method's default"));
-  cmd->add_option("--tolerance", args->fit.tolerance,
-                  "Stop when the update norm falls below this (normalised units, about the\n"
-                  "field radius = 1; default 1e-10)");
-  cmd->add_option("--forgetting-factor", args->fit.forgetting_factor,
-                  "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
-      ->capture_default_str();
-}
-
 // Registers -o, the sensor and alignment options and the geomagnetic model for F, in the --help
 // order.
 void add_sensor_and_field_options(CLI::App* cmd, FitArgs* args) {
@@ -708,7 +687,7 @@ void add_fit_command(CLI::App& app, int* exit_code) {
       "uncertainty of b and W, the predicted heading error and a verdict (good, acceptable,\n"
       "poor) with its reasons (docs/quality.md).");
   add_input_options(cmd, &args->in);
-  add_method_options(cmd, args.get());
+  add_fit_flags(cmd, &args->fit);
   add_sensor_and_field_options(cmd, args.get());
   add_selection_and_output_options(cmd, args.get());
   cmd->callback([cmd, args, exit_code]() {

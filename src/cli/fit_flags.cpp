@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "shared_options.hpp"
+
 namespace magcal::cli {
 
 pipeline::FitOptions FitFlags::options() const {
@@ -15,6 +17,25 @@ pipeline::FitOptions FitFlags::options() const {
   o.tolerance = tolerance;
   o.forgetting_factor = forgetting_factor;
   return o;
+}
+
+void add_fit_flags(CLI::App* cmd, FitFlags* fit) {
+  add_method_option(cmd, &fit->method, "Fitting method");
+  add_model_option(cmd, &fit->model);
+  add_field_strength_option(cmd, &fit->field_strength,
+                            "Scale W so that |m_cal| = F (e.g. 50 for uT, 1 for unit vectors); "
+                            "default:\ndet(W) = 1 and F in the input's units");
+  cmd->add_flag("--fix-radius", fit->fix_radius,
+                "sphere-newton: hold the radius at --field-strength instead of fitting it");
+  cmd->add_option("--max-iterations", fit->max_iterations,
+                  "Iteration limit of sphere-newton and ml (default 50 and 100)")
+      ->check(whole_number_within(0, pipeline::kMaxIterationsLimit, "0: the method's default"));
+  cmd->add_option("--tolerance", fit->tolerance,
+                  "Stop when the update norm falls below this (normalised units, about the\n"
+                  "field radius = 1; default 1e-10)");
+  cmd->add_option("--forgetting-factor", fit->forgetting_factor,
+                  "ellipsoid-rls: lambda in (0, 1]; below 1 older samples are forgotten")
+      ->capture_default_str();
 }
 
 std::vector<std::string> method_names() {

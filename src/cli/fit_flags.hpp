@@ -26,6 +26,10 @@ struct FitFlags {
   pipeline::FitOptions options() const;
 };
 
+/// Registers -m, --model, -F and the fitters' tuning options (--fix-radius, --max-iterations,
+/// --tolerance, --forgetting-factor) into *fit, in the --help order (fit, batch).
+void add_fit_flags(CLI::App* cmd, FitFlags* fit);
+
 /// Every method name, in the order `--compare` prints them.
 std::vector<std::string> method_names();
 

@@ -216,3 +216,16 @@ def test_read_reports_columns():
     assert d["lines"][0] >= 1 and np.all(np.diff(d["lines"]) > 0)
     with pytest.raises(magcal.InputError, match=r"not_numeric|non_numeric|line \d+"):
         magcal.read(str(TESTS / "bad_input" / "non_numeric.csv"))
+
+
+def test_threads_fit_at_once():
+    # fit releases the GIL: four Python threads fit four arrays at once, each with the result it
+    # gets alone.
+    from concurrent.futures import ThreadPoolExecutor
+
+    mags = [magcal.simulate(samples=3000, seed=20 + i)["mag"] for i in range(4)]
+    alone = [magcal.fit(m).hard_iron for m in mags]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda m: magcal.fit(m).hard_iron, mags))
+    for a, t in zip(alone, together):
+        np.testing.assert_array_equal(a, t)
