@@ -104,7 +104,8 @@ set(MAGCAL_CORE_SOURCES
     # from data/geomag/ and committed (the core parses no text at run time). The test
     # geomag_coefficients_up_to_date fails when it differs from what the data gives.
     src/core/geomag_coefficients.cpp
-    src/core/alignment.cpp)
+    src/core/alignment.cpp
+    src/core/orientation_filter.cpp)
 
 list(TRANSFORM MAGCAL_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/
      OUTPUT_VARIABLE MAGCAL_CORE_SOURCES_ABS)

@@ -154,6 +154,12 @@ if(MAGCAL_BUILD_CLI)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
 
+  # The orientation filter judged on BROAD trials 01 and 32 (issue 19; docs/accuracy.md).
+  magcal_add_test(test_ahrs_broad cli/test_ahrs_broad.cpp)
+  target_compile_definitions(test_ahrs_broad PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_link_libraries(test_ahrs_broad PRIVATE magcal::io magcal::core)
+  add_dependencies(test_ahrs_broad magcal)
+
   magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                                                MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")

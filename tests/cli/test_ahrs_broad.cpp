@@ -1,0 +1,143 @@
+// The orientation filter (core::OrientationFilter, float, default settings) judged on BROAD trials
+// 01 (undisturbed slow rotation) and 32 (magnet attached from about 40 to 88 s) against the
+// optical truth, as issue 19 and docs/accuracy.md define it: the magnetometer calibrated by
+// `magcal fit FILE --accept-poor -o cal.json` on the same trial, quaternions sensor-to-ENU, heading
+// error = the twist about the reference z axis of q_est * q_true^-1, 2 atan(q_z / q_w).
+//   BROAD's metric: RMS over the rows with movement = 1, whole trial, no offset removed;
+//   offset removed: rows with t >= 10 s and a truth, one circular-mean offset removed.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "../support/cli_runner.hpp"
+#include "magcal/core/orientation_filter.hpp"
+#include "magcal/io/calibration_json.hpp"
+
+namespace {
+
+struct BroadRow {
+  double t = 0, movement = 0;
+  Eigen::Vector3d gyro, acc, mag;
+  Eigen::Quaterniond truth;  // NaN components when the optical system lost the body
+};
+
+std::vector<BroadRow> read_broad(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << path;
+  std::string line;
+  std::getline(in, line);  // time_s, gyr xyz, acc xyz, mag xyz, opt_qw..qz, movement
+  std::vector<BroadRow> rows;
+  while (std::getline(in, line)) {
+    double v[15];
+    const char* p = line.c_str();
+    for (double& x : v) {
+      char* end;
+      x = std::strtod(p, &end);
+      p = *end == ',' ? end + 1 : end;
+    }
+    BroadRow r;
+    r.t = v[0];
+    r.gyro = {v[1], v[2], v[3]};
+    r.acc = {v[4], v[5], v[6]};
+    r.mag = {v[7], v[8], v[9]};
+    r.truth = Eigen::Quaterniond(v[10], v[11], v[12], v[13]);
+    r.movement = v[14];
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+struct Figures {
+  double rms_offset_removed_deg = 0, offset_deg = 0, rms_broad_deg = 0;
+  std::size_t rows_offset = 0, rows_broad = 0;
+  double max_bias_deg_s = 0;
+  std::size_t disturbed_rows = 0;
+};
+
+// Heading error of one row, degrees: the twist about the world's z of q_est * q_true^-1.
+double heading_error_deg(const Eigen::Quaterniond& est, const Eigen::Quaterniond& truth) {
+  const Eigen::Quaterniond e = est * truth.conjugate();
+  return 2.0 * std::atan(e.z() / e.w()) * 180.0 / M_PI;
+}
+
+Figures judge(const std::vector<BroadRow>& rows, const magcal::core::Calibration<double>& cal,
+              std::vector<double>* errors_out = nullptr) {
+  using Filter = magcal::core::OrientationFilter<float>;
+  Filter::Settings settings;
+  settings.field_strength = static_cast<float>(cal.field_strength);
+  Filter filter(settings);
+  Figures f;
+  double sum_sin = 0, sum_cos = 0, sq_broad = 0;
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const BroadRow& r = rows[i];
+    const float dt = i == 0 ? 0.0f : static_cast<float>(r.t - rows[i - 1].t);
+    filter.update_gyro(r.gyro.cast<float>(), dt);
+    filter.update_accel(r.acc.cast<float>(), dt);
+    filter.update_mag(cal.apply(r.mag).cast<float>(), dt);
+    f.max_bias_deg_s = std::max(f.max_bias_deg_s, filter.gyro_bias().norm() * 180.0 / M_PI);
+    if (filter.mag_disturbed()) ++f.disturbed_rows;
+    if (!std::isfinite(r.truth.w())) continue;
+    const double e = heading_error_deg(filter.orientation().cast<double>(), r.truth.normalized());
+    if (r.movement == 1.0) {
+      sq_broad += e * e;
+      ++f.rows_broad;
+    }
+    if (r.t >= 10.0) {
+      errors.push_back(e);
+      sum_sin += std::sin(e * M_PI / 180.0);
+      sum_cos += std::cos(e * M_PI / 180.0);
+    }
+    if (errors_out) errors_out->push_back(e);
+  }
+  f.rows_offset = errors.size();
+  f.offset_deg = std::atan2(sum_sin, sum_cos) * 180.0 / M_PI;
+  double sq = 0;
+  for (double e : errors) sq += std::pow(std::remainder(e - f.offset_deg, 360.0), 2);
+  f.rms_offset_removed_deg = std::sqrt(sq / static_cast<double>(std::max<std::size_t>(1, errors.size())));
+  f.rms_broad_deg = std::sqrt(sq_broad / static_cast<double>(std::max<std::size_t>(1, f.rows_broad)));
+  return f;
+}
+
+class AhrsBroad : public magcal::test::CliTest {
+ protected:
+  Figures run_trial(const std::string& file) {
+    const std::string csv = MAGCAL_TEST_DATA_DIR "/broad/" + file;
+    const std::string cal = path("cal.json");
+    const magcal::test::CliResult r = run("fit '" + csv + "' --accept-poor -o '" + cal + "'");
+    EXPECT_TRUE(r.code == 0 || r.code == 6) << r.err;  // 6: a poor verdict, written anyway
+    const auto rec = magcal::io::load_calibration(cal);
+    const Figures f = judge(read_broad(csv), rec.calibration);
+    std::printf("%s: offset removed %.3f deg (offset %.2f, %zu rows), BROAD %.3f deg (%zu rows), "
+                "disturbed rows %zu, max |bias| %.3f deg/s\n",
+                file.c_str(), f.rms_offset_removed_deg, f.offset_deg, f.rows_offset,
+                f.rms_broad_deg, f.rows_broad, f.disturbed_rows, f.max_bias_deg_s);
+    RecordProperty("rms_offset_removed_deg", std::to_string(f.rms_offset_removed_deg));
+    RecordProperty("offset_deg", std::to_string(f.offset_deg));
+    RecordProperty("rms_broad_deg", std::to_string(f.rms_broad_deg));
+    RecordProperty("disturbed_rows", static_cast<int>(f.disturbed_rows));
+    return f;
+  }
+};
+
+TEST_F(AhrsBroad, Trial01UndisturbedSlowRotation) {
+  const Figures f = run_trial("01_undisturbed_slow_rotation_A_dec5.csv");
+  EXPECT_GT(f.rows_offset, 10000u);
+  EXPECT_GT(f.rows_broad, 5000u);
+  EXPECT_LE(f.rms_offset_removed_deg, 99.0);
+  EXPECT_LE(f.rms_broad_deg, 99.0);
+}
+
+TEST_F(AhrsBroad, Trial32AttachedMagnet) {
+  const Figures f = run_trial("32_disturbed_attached_magnet_1cm_dec5.csv");
+  EXPECT_GT(f.rows_offset, 5000u);
+  EXPECT_LE(f.rms_offset_removed_deg, 99.0);
+  EXPECT_LE(f.rms_broad_deg, 99.0);
+}
+
+}  // namespace
