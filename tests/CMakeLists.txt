@@ -34,7 +34,8 @@ magcal_add_test(test_core
   core/test_alignment.cpp
   core/test_stop_reason.cpp
   core/test_coverage.cpp
-  core/test_numeric_scales.cpp)
+  core/test_numeric_scales.cpp
+  core/test_orientation_filter.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The slow tests (MAGCAL_BUILD_SLOW_TESTS, label "slow"): those that compile magcal's sources

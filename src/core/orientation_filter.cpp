@@ -47,6 +47,8 @@ void OrientationFilter<Scalar>::reset() {
   acc_lp1_ = acc_lp2_ = Vec3::Zero();
   acc_init_ = false;
   bias_ = Vec3::Zero();
+  r_lp1_ = r_lp2_ = Mat3::Identity();
+  r_mag_lp_ = Vec3::UnitZ();
   const Scalar s0 = deg2rad(s_.bias_sigma0_deg_s);
   p_ = Mat3::Identity() * (s0 * s0);
   rest_gyr_lp_ = rest_acc_lp_ = Vec3::Zero();
@@ -56,8 +58,8 @@ void OrientationFilter<Scalar>::reset() {
   mag_disturbed_ = true;
   mag_norm_lp_ = mag_dip_lp_ = 0;
   mag_lp_init_ = false;
-  ref_norm_ = s_.field_strength > Scalar(0) ? s_.field_strength
-                                            : std::numeric_limits<Scalar>::quiet_NaN();
+  ref_norm_ =
+      s_.field_strength > Scalar(0) ? s_.field_strength : std::numeric_limits<Scalar>::quiet_NaN();
   ref_dip_deg_ = s_.dip_deg;
   ref_learn_time_ = 0;
   undisturbed_time_ = disturbed_time_ = recovery_left_ = 0;
@@ -141,15 +143,18 @@ void OrientationFilter<Scalar>::update_accel(const Vec3& f, Scalar dt) {
   // Low-pass in the gyroscope's almost inertial frame (A3): accelerations average out there.
   const Vec3 a_i = q_gyr_ * f;
   const bool first = !acc_init_;
+  const Mat3 r_now = (q_inc_ * q_gyr_).toRotationMatrix();
   if (first) {
     acc_lp1_ = acc_lp2_ = a_i;
+    r_lp1_ = r_lp2_ = r_now;
     acc_init_ = true;
   } else {
     const Scalar k = lp_gain(dt, s_.tau_accel_s);
     acc_lp1_ += k * (a_i - acc_lp1_);
     acc_lp2_ += k * (acc_lp1_ - acc_lp2_);
+    r_lp1_ += k * (r_now - r_lp1_);
+    r_lp2_ += k * (r_lp1_ - r_lp2_);
   }
-  const Quat q_before = q_inc_ * q_gyr_;
   Vec3 a_e = q_inc_ * acc_lp2_;
   const Scalar n = a_e.norm();
   if (!(n > Scalar(0))) return;
@@ -165,10 +170,9 @@ void OrientationFilter<Scalar>::update_accel(const Vec3& f, Scalar dt) {
   const Scalar vn = qc.vec().norm();
   Vec3 c = Vec3::Zero();
   if (vn > Scalar(0)) c = (qc.vec() / vn) * (Scalar(2) * std::atan2(vn, qc.w()));
-  const Mat3 r = q_before.toRotationMatrix();
   const Scalar nm = deg2rad(s_.bias_motion_noise_deg_s);
   for (int i = 0; i < 2; ++i) {
-    const Vec3 h = r.row(i).transpose();
+    const Vec3 h = r_lp2_.row(i).transpose();
     bias_measurement(h, -c[i] / dt + h.dot(bias_), nm * nm / dt);
   }
 }
@@ -192,7 +196,8 @@ void OrientationFilter<Scalar>::learn_reference(Scalar norm, Scalar dip_deg, Sca
   if (!(s_.field_strength > Scalar(0)))
     ref_norm_ = std::isfinite(ref_norm_) ? ref_norm_ + k * (norm - ref_norm_) : norm;
   if (!std::isfinite(s_.dip_deg))
-    ref_dip_deg_ = std::isfinite(ref_dip_deg_) ? ref_dip_deg_ + k * (dip_deg - ref_dip_deg_) : dip_deg;
+    ref_dip_deg_ =
+        std::isfinite(ref_dip_deg_) ? ref_dip_deg_ + k * (dip_deg - ref_dip_deg_) : dip_deg;
 }
 
 // A disturbed field that stays self-consistent while the sensor turns is a new field (A7).
@@ -253,16 +258,14 @@ void OrientationFilter<Scalar>::correct_heading(const Vec3& m_e, Scalar dt) {
   const Scalar tau = recovering ? s_.tau_mag_s / s_.mag_recovery_factor : s_.tau_mag_s;
   const Scalar k_tau = lp_gain(dt, tau);
   const Scalar k_start = Scalar(1) / static_cast<Scalar>(mag_updates_);
-  Scalar k = std::max(k_tau, k_start);
-  if (!recovering && k_start < k_tau && s_.mag_innovation_scale_deg > Scalar(0)) {
-    const Scalar u = e / deg2rad(s_.mag_innovation_scale_deg);
-    k /= Scalar(1) + u * u;
-  }
+  const Scalar k = std::max(k_tau, k_start);
+  const Vec3 r_z = orientation_6d().toRotationMatrix().row(2).transpose();
+  if (mag_updates_ == 2) r_mag_lp_ = r_z;
+  r_mag_lp_ += k * (r_z - r_mag_lp_);
   delta_ = wrap_pi(delta_ + k * e);
   if (recovering) recovery_left_ -= dt;
   if (k_start >= k_tau || recovering || !(dt > Scalar(0))) return;
-  const Mat3 r = orientation().toRotationMatrix();
-  const Vec3 h = r.row(2).transpose();
+  const Vec3 h = r_mag_lp_;
   const Scalar nm = deg2rad(s_.bias_motion_noise_deg_s);
   bias_measurement(h, -(k * e) / dt + h.dot(bias_), nm * nm / dt);
 }
@@ -274,8 +277,8 @@ void OrientationFilter<Scalar>::update_mag(const Vec3& m, Scalar dt) {
   const Scalar norm = m.norm();
   if (!(norm > Scalar(0))) return;
   const Vec3 m_e = (q_inc_ * q_gyr_) * m;
-  const Scalar dip = std::asin(std::clamp(-m_e.z() / norm, Scalar(-1), Scalar(1))) *
-                     (Scalar(180) / kPi<Scalar>);
+  const Scalar dip =
+      std::asin(std::clamp(-m_e.z() / norm, Scalar(-1), Scalar(1))) * (Scalar(180) / kPi<Scalar>);
   push_history(dt);
   // The tested norm and dip, lightly low-passed against noise (A6).
   if (!mag_lp_init_ || dt == Scalar(0)) {

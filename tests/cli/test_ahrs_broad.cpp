@@ -99,8 +99,10 @@ Figures judge(const std::vector<BroadRow>& rows, const magcal::core::Calibration
   f.offset_deg = std::atan2(sum_sin, sum_cos) * 180.0 / M_PI;
   double sq = 0;
   for (double e : errors) sq += std::pow(std::remainder(e - f.offset_deg, 360.0), 2);
-  f.rms_offset_removed_deg = std::sqrt(sq / static_cast<double>(std::max<std::size_t>(1, errors.size())));
-  f.rms_broad_deg = std::sqrt(sq_broad / static_cast<double>(std::max<std::size_t>(1, f.rows_broad)));
+  f.rms_offset_removed_deg =
+      std::sqrt(sq / static_cast<double>(std::max<std::size_t>(1, errors.size())));
+  f.rms_broad_deg =
+      std::sqrt(sq_broad / static_cast<double>(std::max<std::size_t>(1, f.rows_broad)));
   return f;
 }
 
@@ -113,10 +115,11 @@ class AhrsBroad : public magcal::test::CliTest {
     EXPECT_TRUE(r.code == 0 || r.code == 6) << r.err;  // 6: a poor verdict, written anyway
     const auto rec = magcal::io::load_calibration(cal);
     const Figures f = judge(read_broad(csv), rec.calibration);
-    std::printf("%s: offset removed %.3f deg (offset %.2f, %zu rows), BROAD %.3f deg (%zu rows), "
-                "disturbed rows %zu, max |bias| %.3f deg/s\n",
-                file.c_str(), f.rms_offset_removed_deg, f.offset_deg, f.rows_offset,
-                f.rms_broad_deg, f.rows_broad, f.disturbed_rows, f.max_bias_deg_s);
+    std::printf(
+        "%s: offset removed %.3f deg (offset %.2f, %zu rows), BROAD %.3f deg (%zu rows), "
+        "disturbed rows %zu, max |bias| %.3f deg/s\n",
+        file.c_str(), f.rms_offset_removed_deg, f.offset_deg, f.rows_offset, f.rms_broad_deg,
+        f.rows_broad, f.disturbed_rows, f.max_bias_deg_s);
     RecordProperty("rms_offset_removed_deg", std::to_string(f.rms_offset_removed_deg));
     RecordProperty("offset_deg", std::to_string(f.offset_deg));
     RecordProperty("rms_broad_deg", std::to_string(f.rms_broad_deg));
@@ -129,15 +132,21 @@ TEST_F(AhrsBroad, Trial01UndisturbedSlowRotation) {
   const Figures f = run_trial("01_undisturbed_slow_rotation_A_dec5.csv");
   EXPECT_GT(f.rows_offset, 10000u);
   EXPECT_GT(f.rows_broad, 5000u);
-  EXPECT_LE(f.rms_offset_removed_deg, 99.0);
-  EXPECT_LE(f.rms_broad_deg, 99.0);
+  // Measured 0.727 and 0.799 (docs/accuracy.md); issue 19's goals 1.1 and 1.3, VQF 1.13 and 1.99.
+  EXPECT_LE(f.rms_offset_removed_deg, 0.80);
+  EXPECT_LE(f.rms_broad_deg, 0.88);
+  EXPECT_LT(f.disturbed_rows, 2500u);  // a fifth of the rows: the field's norm off by > 4 %
 }
 
 TEST_F(AhrsBroad, Trial32AttachedMagnet) {
   const Figures f = run_trial("32_disturbed_attached_magnet_1cm_dec5.csv");
   EXPECT_GT(f.rows_offset, 5000u);
-  EXPECT_LE(f.rms_offset_removed_deg, 99.0);
-  EXPECT_LE(f.rms_broad_deg, 99.0);
+  EXPECT_GT(f.rows_broad, 4000u);
+  // Measured 2.233 and 3.921 (docs/accuracy.md); goals 3.0 and 5.0, VQF 5.62 and 8.01.
+  EXPECT_LE(f.rms_offset_removed_deg, 2.45);
+  EXPECT_LE(f.rms_broad_deg, 4.30);
+  // The magnet is on for about 48 s of the 166: at least 2700 rows (57 Hz) are flagged.
+  EXPECT_GT(f.disturbed_rows, 2700u);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
 #include "magcal/core/normalization.hpp"
+#include "magcal/core/orientation_filter.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/core/robust_scale.hpp"
 #include "magcal/core/sphere_fit.hpp"

@@ -14,6 +14,7 @@
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
 #include "magcal/core/model_selection.hpp"
+#include "magcal/core/orientation_filter.hpp"
 #include "magcal/core/residuals.hpp"
 #include "magcal/core/sphere_fit.hpp"
 
@@ -52,6 +53,14 @@ void run_all() {
   }
   EXPECT_TRUE(magcal::core::usable(rls.result().status));
   EXPECT_TRUE(magcal::core::usable(mm.result().status));
+  // The orientation filter's three updates.
+  magcal::core::OrientationFilter<Scalar> ahrs;
+  for (int i = 0; i < 200; ++i) {
+    ahrs.update_gyro(Vector3<Scalar>(Scalar(0.01), Scalar(-0.02), Scalar(0.03)), Scalar(0.01));
+    ahrs.update_accel(Vector3<Scalar>(Scalar(0.1), Scalar(0.2), Scalar(9.8)), Scalar(0.01));
+    ahrs.update_mag(Vector3<Scalar>(Scalar(0), Scalar(20), Scalar(-45)), Scalar(0.01));
+  }
+  EXPECT_TRUE(ahrs.heading_initialised());
   const auto sphere = magcal::core::fit_sphere_newton<Scalar>(span);
   EXPECT_TRUE(magcal::core::usable(sphere.status));
   const auto ell = magcal::core::fit_ellipsoid<Scalar>(span);

@@ -44,7 +44,7 @@ class OrientationFilter {
     /// the tilt follows the accelerometer this slowly, so accelerations average out.
     Scalar tau_accel_s = Scalar(2);
     /// Time constant of the heading correction by the magnetometer, seconds.
-    Scalar tau_mag_s = Scalar(12);
+    Scalar tau_mag_s = Scalar(9);
     /// Expected |m| of the calibrated magnetometer (the calibration's F), in its units; 0: learned
     /// from the first undisturbed seconds.
     Scalar field_strength = Scalar(0);
@@ -54,11 +54,6 @@ class OrientationFilter {
     /// by more than mag_dip_tolerance_deg, is a disturbance: the heading holds on the gyroscope.
     Scalar mag_norm_tolerance = Scalar(0.04);
     Scalar mag_dip_tolerance_deg = Scalar(5);
-    /// Robust weight of a heading innovation e (the magnetometer's heading minus the filter's):
-    /// the correction gain is multiplied by 1 / (1 + (e / c)^2), c in degrees (0: off). The
-    /// gyroscope is trusted over a field that disagrees with it by more than a few degrees,
-    /// except while recovering from a disturbance.
-    Scalar mag_innovation_scale_deg = Scalar(0);
     /// Time constant of the low-pass filter on the norm and dip that are tested, seconds.
     Scalar tau_mag_test_s = Scalar(0.05);
     /// The field must pass the test this long before it corrects the heading again, seconds.
@@ -90,7 +85,7 @@ class OrientationFilter {
     Scalar bias_sigma0_deg_s = Scalar(0.5);
     Scalar bias_random_walk_deg_s = Scalar(0.003);
     Scalar bias_rest_noise_deg_s = Scalar(0.03);
-    Scalar bias_motion_noise_deg_s = Scalar(0.1);
+    Scalar bias_motion_noise_deg_s = Scalar(0.3);
     Scalar bias_max_deg_s = Scalar(5);
   };
 
@@ -138,12 +133,17 @@ class OrientationFilter {
   void push_history(Scalar dt_s);
 
   Settings s_;
-  Quat q_gyr_, q_inc_;     ///< sensor -> inertial (gyro only), inertial -> tilt-corrected
-  Scalar delta_ = 0;       ///< heading offset about the world's up, rad
+  Quat q_gyr_, q_inc_;      ///< sensor -> inertial (gyro only), inertial -> tilt-corrected
+  Scalar delta_ = 0;        ///< heading offset about the world's up, rad
   Vec3 acc_lp1_, acc_lp2_;  ///< specific force low-pass (two cascaded first-order sections)
   bool acc_init_ = false;
   Vec3 bias_;
   Mat3 p_;  ///< bias covariance, (rad/s)^2
+  /// R_world_sensor low-passed as the specific force is (two sections, tau_accel_s) and its
+  /// third row as the heading correction is (tau_mag_s): the corrections answer a drift R b
+  /// through these filters, so their rates measure the filtered R times the bias error (A9).
+  Mat3 r_lp1_, r_lp2_;
+  Vec3 r_mag_lp_;
   // rest detection
   Vec3 rest_gyr_lp_, rest_acc_lp_;
   bool rest_init_ = false;
