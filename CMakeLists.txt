@@ -170,6 +170,7 @@ if(MAGCAL_BUILD_CLI)
                  src/cli/apply_command.cpp
                  src/cli/field_command.cpp
                  src/cli/heading_command.cpp
+                 src/cli/heading_orientation.cpp
                  src/cli/simulate_command.cpp
                  src/cli/report_command.cpp
                  src/cli/load_samples.cpp

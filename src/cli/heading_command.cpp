@@ -14,6 +14,7 @@
 #include "advice.hpp"
 #include "commands.hpp"
 #include "geomag_options.hpp"
+#include "heading_orientation.hpp"
 #include "input_hints.hpp"
 #include "input_options.hpp"
 #include "kept_columns.hpp"
@@ -41,6 +42,7 @@ struct HeadingArgs {
   std::string keep_columns, accel_file, time_column;
   bool quiet = false;
   bool geomag_model_given = false;  ///< --geomag-model given (ignored without --location)
+  OrientationArgs orient;           ///< --gyro-columns, --gyro-units, --filter, --rate, --dip
 };
 
 // The remap from the sensor's (calibrated) axes to the NED body frame: an explicit --*-axes, or
@@ -59,6 +61,7 @@ struct HeadingSetup {
   std::optional<Eigen::Matrix3d> alignment;  ///< magnetometer to accelerometer frame
   core::TiltMethod method = core::TiltMethod::kStandard;
   std::optional<io::TimedSeries> accel_file;  ///< --accel-file (s.ro then reads the time too)
+  std::size_t orientation_extra = 0;          ///< ro.extra_columns index of the gyroscope's x
 };
 
 // Rows written, how many of them have an unreliable heading, and how many of those an
@@ -68,6 +71,7 @@ struct HeadingCounts {
   std::size_t outside = 0;  ///< --accel-file: rows outside the accelerometer's time span
   std::string span;         ///< --accel-file: that span, for the warning
   std::size_t tilted = 0, upside_down = 0;  ///< rows with a roll, and with |roll| >= 150 deg
+  std::size_t fast_gyro = 0;  ///< rows with a gyroscope above 35 rad/s (probably deg/s)
 };
 
 // --location with --date: the declination from the geomagnetic model into a->declination_deg.
@@ -84,6 +88,7 @@ int resolve_declination(HeadingArgs* a) {
     const core::FieldResult f =
         local_field("heading", parse_location(a->location), a->date, a->model);
     a->declination_deg = f.value.declination_deg;
+    if (!a->orient.dip_deg) a->orient.dip_deg = f.value.inclination_deg;
     if (!a->quiet)
       fmt::print(stderr, "magcal heading: declination {:.2f} deg from {} at {} on {}\n",
                  *a->declination_deg, a->model, a->location, a->date);
@@ -114,6 +119,7 @@ int setup_reader(const HeadingArgs& a, HeadingSetup* s) {
     (void)KeptColumns(a.keep_columns);  // a malformed --keep-columns is refused before reading
     if (a.accel_file.empty()) s->ro.accel_columns = a.accel_columns;  // else they are its
     if (!a.accel_file.empty()) s->ro.extra_columns = {time_columns(a.time_column)[0]};
+    s->orientation_extra = add_orientation_columns(a.orient, a.time_column, &s->ro.extra_columns);
     // The calibration applies in the frame it was fitted in: repeat fit's --axes unless given.
     auto& extra = s->rec.extra;
     if (a.in.axes.empty() && extra.contains("input") && extra["input"].contains("axes"))
@@ -181,12 +187,16 @@ void print_heading_header(std::FILE* out, const io::SampleReader& reader, bool a
              declination ? ",true_heading_deg" : "");
 }
 
+// The row's calibrated field in the body frame.
+Eigen::Vector3d body_field(const HeadingSetup& s, const io::Row& row) {
+  const Eigen::Vector3d m_cal = s.rec.calibration.apply(row.mag);
+  return s.mag_to_body.apply(s.alignment ? (*s.alignment * m_cal).eval() : m_cal);
+}
+
 // The heading of one row: calibrated, remapped to the body frame, tilt-compensated with the
 // accelerometer when there is one.
 core::Heading row_heading(const HeadingSetup& s, const io::Row& row, bool accel) {
-  const Eigen::Vector3d m_cal = s.rec.calibration.apply(row.mag);
-  const Eigen::Vector3d m_body =
-      s.mag_to_body.apply(s.alignment ? (*s.alignment * m_cal).eval() : m_cal);
+  const Eigen::Vector3d m_body = body_field(s, row);
   return accel ? core::tilt_compensated_heading<double>(m_body, s.accel_to_body.apply(row.accel),
                                                         s.method)
                : core::level_heading<double>(m_body);
@@ -214,13 +224,18 @@ HeadingCounts write_headings(const HeadingArgs& a, const HeadingSetup& s, std::F
   KeptColumns kept(a.keep_columns);
   std::optional<AccelByTime> by_time;
   bool first = true, accel = false;
+  std::optional<HeadingOrientation> orient;
   while (reader.next(row)) {
     if (first) {
       accel = s.accel_file || reader.info().has_accel;
       kept.resolve(reader.info(), triad_columns(reader.info(), !s.accel_file), reader.name());
       if (s.accel_file) by_time.emplace(*s.accel_file, reader.info(), reader.name());
+      orient.emplace(a.orient, s.orientation_extra, s.rec.calibration.field_strength,
+                     s.accel_to_body);
+      if (!orient->resolve(reader.info(), accel, reader.name())) orient.reset();
       print_heading_header(out, reader, accel, a.declination_deg.has_value(),
-                           kept.header() + (by_time ? "accel_x,accel_y,accel_z," : ""));
+                           kept.header() + (by_time ? "accel_x,accel_y,accel_z," : "") +
+                               (orient ? HeadingOrientation::header() : ""));
       first = false;
     }
     kept.write_fields(out, row.text);
@@ -232,6 +247,10 @@ HeadingCounts write_headings(const HeadingArgs& a, const HeadingSetup& s, std::F
       fmt::print(out, "{:.9g},{:.9g},{:.9g},", at.value.x(), at.value.y(), at.value.z());
     }
     core::Heading h = row_heading(s, row, accel);
+    if (orient) {  // the gyro-aided orientation replaces the per-sample compass's angles
+      h = orient->update(row, body_field(s, row), s.accel_to_body.apply(row.accel), h);
+      fmt::print(out, "{}", orient->fields());
+    }
     if (accel && !core::gravity_plausible<double>(row.accel)) {
       h.reliable = false;
       ++counts.not_gravity;
@@ -245,6 +264,7 @@ HeadingCounts write_headings(const HeadingArgs& a, const HeadingSetup& s, std::F
       if (std::fabs(h.attitude.roll_deg) >= 150.0) ++counts.upside_down;
     }
   }
+  if (orient && orient->gyro_units() == "rad/s") counts.fast_gyro = orient->fast_rows();
   if (by_time) {
     by_time->finish();
     counts.outside = by_time->rows_outside();
@@ -314,6 +334,13 @@ int run_heading(HeadingArgs a) {
                option_name(Opt::kGeomagModel, Command::kHeading),
                option_name(Opt::kLocation, Command::kHeading),
                option_name(Opt::kDate, Command::kHeading));
+  if (!a.time_column.empty() && a.accel_file.empty() && a.orient.gyro_columns.empty() &&
+      a.orient.filter != "orientation") {
+    fmt::print(stderr,
+               "magcal heading: error: --time-column is used with --accel-file or the "
+               "orientation filter (--gyro-columns or --filter orientation)\n");
+    return kExitUsage;
+  }
   if (const int rc = resolve_declination(&a); rc >= 0) return rc;
   HeadingSetup s;
   if (const int rc = load_record(a, &s); rc >= 0) return rc;
@@ -324,6 +351,11 @@ int run_heading(HeadingArgs a) {
   HeadingCounts counts;
   if (const int rc = write_output(a, s, &counts); rc >= 0) return rc;
   warn_upside_down(a, counts);
+  if (counts.fast_gyro > 0)
+    fmt::print(stderr,
+               "magcal heading: warning: {} of {} rows have a gyroscope rate above 35 rad/s "
+               "(2000 deg/s): its units are probably deg/s (pass --gyro-units deg/s)\n",
+               counts.fast_gyro, counts.rows);
   if (counts.not_gravity > 0)
     fmt::print(stderr,
                "magcal heading: warning: {} of {} rows have a specific force |a| outside {} to {} "
@@ -368,12 +400,33 @@ void add_heading_command(CLI::App& app, int* exit_code) {
       "linearly interpolated at each magnetometer time; --accel-columns names its columns.\n"
       "Rows outside its time span get reliable = 0");
   cmd->add_option(
-         "--time-column", args->time_column,
-         "With --accel-file: the time column of both files, or MAG,ACCEL (header names\n"
-         "or 1-based numbers; default: seconds_elapsed, time_s, t, time, timestamp, ...).\n"
-         "Both on the same clock and unit; times must increase")
-      ->needs(accel_file);
+      "--time-column", args->time_column,
+      "With --accel-file: the time column of both files, or MAG,ACCEL (header names\n"
+      "or 1-based numbers; default: seconds_elapsed, time_s, t, time, timestamp, ...).\n"
+      "Both on the same clock and unit; times must increase. Also the time of the\n"
+      "orientation filter (seconds; _us, _ms, _ns names in those units)");
+  (void)accel_file;
   add_keep_columns_option(cmd, &args->keep_columns);
+  cmd->add_option("--filter", args->orient.filter,
+                  "auto: the gyro-aided orientation filter when the input has gyroscope\n"
+                  "columns (docs/ahrs.md), else the per-sample compass; orientation: require it;\n"
+                  "none: the per-sample compass. The filter adds q_w..q_z (body NED to east-\n"
+                  "north-up), gyro_bias_*_rad_s and mag_disturbed before heading_deg")
+      ->check(CLI::IsMember({"auto", "orientation", "none"}))
+      ->capture_default_str();
+  cmd->add_option("--gyro-columns", args->orient.gyro_columns,
+                  "Gyroscope columns (names or 1-based indices); default: by header name\n"
+                  "(gyr_x, gyro_x, gx, wx, ..., with _rad_s, _deg_s or _dps)");
+  cmd->add_option("--gyro-units", args->orient.gyro_units,
+                  "rad/s, deg/s, or auto (deg/s when the column's name says deg or dps)")
+      ->check(CLI::IsMember({"auto", "rad/s", "deg/s"}))
+      ->capture_default_str();
+  cmd->add_option("--rate", args->orient.rate_hz,
+                  "Rows per second, for the filter, instead of the time column")
+      ->check(CLI::PositiveNumber);
+  add_dip_option(cmd, &args->orient.dip_deg,
+                 "Local inclination in degrees, positive down, for the filter's disturbance\n"
+                 "test (default: learned from the data; --location with --date gives it)");
   cmd->add_option("--frame", args->frame,
                   "Sensor axes convention: ned (x forward, y right, z down) or enu (x right,\n"
                   "y forward, z up; the accelerometer then reads +g on z when level)")

@@ -60,6 +60,12 @@ struct Figures {
 };
 
 // Heading error of one row, degrees: the twist about the world's z of q_est * q_true^-1.
+std::string fmt_double(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
 double heading_error_deg(const Eigen::Quaterniond& est, const Eigen::Quaterniond& truth) {
   const Eigen::Quaterniond e = est * truth.conjugate();
   return 2.0 * std::atan(e.z() / e.w()) * 180.0 / M_PI;
@@ -147,6 +153,148 @@ TEST_F(AhrsBroad, Trial32AttachedMagnet) {
   EXPECT_LE(f.rms_broad_deg, 4.30);
   // The magnet is on for about 48 s of the 166: at least 2700 rows (57 Hz) are flagged.
   EXPECT_GT(f.disturbed_rows, 2700u);
+}
+
+}  // namespace
+
+namespace {
+
+// `magcal heading` on trial 01 with its gyroscope (found by name, rad/s): the filter's heading
+// column against the truth's (the sensor's y axis, forward, clockwise from north; rows with
+// t >= 10 s, one offset removed) within 1.5 degrees, where --filter none (the per-sample compass)
+// is off by more than 5. The same rows with the gyroscope in deg/s (named so) give the same
+// headings.
+class AhrsHeadingCli : public magcal::test::CliTest {
+ protected:
+  // heading_deg of every row of a heading CSV, and the header.
+  std::vector<double> headings(const std::string& csv, std::string* header) {
+    std::ifstream in(csv);
+    std::getline(in, *header);
+    std::size_t col = 0;
+    for (std::size_t p = 0; p < header->find("heading_deg"); ++p) col += (*header)[p] == ',';
+    std::vector<double> out;
+    std::string line;
+    while (std::getline(in, line)) {
+      std::stringstream ss(line);
+      std::string field;
+      for (std::size_t i = 0; i <= col; ++i) std::getline(ss, field, ',');
+      out.push_back(std::stod(field));
+    }
+    return out;
+  }
+  // RMS of heading - truth over rows with t >= 10 s and a truth, one circular offset removed.
+  static double rms_against_truth(const std::vector<BroadRow>& rows, const std::vector<double>& h) {
+    std::vector<double> e;
+    double s = 0, c = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Eigen::Quaterniond& q = rows[i].truth;
+      if (rows[i].t < 10.0 || !std::isfinite(q.w())) continue;
+      const Eigen::Vector3d fwd = q.normalized() * Eigen::Vector3d::UnitY();
+      if (std::hypot(fwd.x(), fwd.y()) < 0.3) continue;  // forward axis near vertical
+      const double d = std::remainder(h[i] - std::atan2(fwd.x(), fwd.y()) * 180.0 / M_PI, 360.0);
+      e.push_back(d);
+      s += std::sin(d * M_PI / 180.0);
+      c += std::cos(d * M_PI / 180.0);
+    }
+    const double off = std::atan2(s, c) * 180.0 / M_PI;
+    double sq = 0;
+    for (double d : e) sq += std::pow(std::remainder(d - off, 360.0), 2);
+    return std::sqrt(sq / static_cast<double>(e.size()));
+  }
+};
+
+TEST_F(AhrsHeadingCli, GyroColumnsUseTheFilter) {
+  const std::string csv = MAGCAL_TEST_DATA_DIR "/broad/01_undisturbed_slow_rotation_A_dec5.csv";
+  const std::string cal = path("cal.json");
+  ASSERT_EQ(run("fit '" + csv + "' --accept-poor -o '" + cal + "'").code, 0);
+  const auto rows = read_broad(csv);
+  std::string header;
+  magcal::test::CliResult r =
+      run("heading -c '" + cal + "' '" + csv + "' --frame enu -o '" + path("f.csv") + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<double> filtered = headings(path("f.csv"), &header);
+  EXPECT_EQ(header.rfind("q_w,q_x,q_y,q_z,gyro_bias_x_rad_s,gyro_bias_y_rad_s,gyro_bias_z_rad_s,"
+                         "mag_disturbed,heading_deg,",
+                         0),
+            0u)
+      << header;
+  r = run("heading -c '" + cal + "' '" + csv + "' --frame enu --filter none -o '" + path("n.csv") +
+          "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<double> compass = headings(path("n.csv"), &header);
+  EXPECT_EQ(header.find("q_w"), std::string::npos);
+  ASSERT_EQ(filtered.size(), rows.size());
+  const double rms_filter = rms_against_truth(rows, filtered);
+  const double rms_compass = rms_against_truth(rows, compass);
+  RecordProperty("cli_filter_rms_deg", std::to_string(rms_filter));
+  RecordProperty("cli_compass_rms_deg", std::to_string(rms_compass));
+  EXPECT_LT(rms_filter, 1.5);
+  EXPECT_GT(rms_compass, 5.0);
+
+  // The first 1000 rows with the gyroscope in deg/s, the columns named so.
+  std::ifstream in(csv);
+  std::ofstream deg(path("deg.csv"));
+  std::string line;
+  std::getline(in, line);
+  deg << "time_s,gyr_x_deg_s,gyr_y_deg_s,gyr_z_deg_s,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n";
+  for (int i = 0; i < 1000 && std::getline(in, line); ++i) {
+    std::stringstream ss(line);
+    std::string f;
+    for (int k = 0; k < 10; ++k) {
+      std::getline(ss, f, ',');
+      const double v = std::stod(f);
+      deg << (k > 0 ? "," : "") << fmt_double(k >= 1 && k <= 3 ? v * 180.0 / M_PI : v);
+    }
+    deg << "\n";
+  }
+  deg.close();
+  r = run("heading -c '" + cal + "' '" + path("deg.csv") + "' --frame enu -o '" + path("d.csv") +
+          "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<double> from_deg = headings(path("d.csv"), &header);
+  ASSERT_EQ(from_deg.size(), 1000u);
+  for (std::size_t i = 0; i < from_deg.size(); ++i)
+    ASSERT_NEAR(std::remainder(from_deg[i] - filtered[i], 360.0), 0.0, 0.01) << i;
+  // Stated wrongly (rad/s), the same file gives other headings once the device turns.
+  r = run("heading -c '" + cal + "' '" + path("deg.csv") + "' --frame enu --gyro-units rad/s -o '" +
+          path("w.csv") + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<double> wrong = headings(path("w.csv"), &header);
+  double worst = 0;
+  for (std::size_t i = 0; i < wrong.size(); ++i)
+    worst = std::max(worst, std::fabs(std::remainder(wrong[i] - filtered[i], 360.0)));
+  EXPECT_GT(worst, 1.0);
+}
+
+// --filter orientation without a gyroscope, and rows whose time does not increase, are errors.
+TEST_F(AhrsHeadingCli, RefusesWhatTheFilterCannotUse) {
+  const std::string cal = path("cal.json");
+  {
+    std::ofstream c(cal);
+    c << R"({"format": "magcal-calibration", "version": 1, "model": "offset", "method": "ml",
+             "hard_iron": [0, 0, 0], "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+             "field_strength": 50})";
+  }
+  {
+    std::ofstream f(path("nogyro.csv"));
+    f << "t,ax,ay,az,mx,my,mz\n0,0,0,-9.8,20,0,45\n0.01,0,0,-9.8,20,0,45\n";
+    std::ofstream g(path("back.csv"));
+    g << "t,gx,gy,gz,ax,ay,az,mx,my,mz\n0,0,0,0,0,0,-9.8,20,0,45\n0.02,0,0,0,0,0,-9.8,20,0,45\n"
+         "0.01,0,0,0,0,0,-9.8,20,0,45\n";
+  }
+  magcal::test::CliResult r =
+      run("heading -c '" + cal + "' '" + path("nogyro.csv") + "' --filter orientation");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("needs gyroscope columns"), std::string::npos) << r.err;
+  r = run("heading -c '" + cal + "' '" + path("back.csv") + "' -o '" + path("o.csv") + "'");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("back.csv:4"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("larger than the previous row's"), std::string::npos) << r.err;
+  EXPECT_FALSE(magcal::test::fs::exists(path("o.csv")));
+  // --rate instead of the time column.
+  r = run("heading -c '" + cal + "' '" + path("back.csv") + "' --rate 100 -o '" + path("o.csv") +
+          "'");
+  EXPECT_EQ(r.code, 0) << r.err;
 }
 
 }  // namespace
