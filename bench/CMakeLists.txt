@@ -15,3 +15,7 @@ target_link_libraries(make_synthetic PRIVATE magcal::core fmt::fmt)
 add_executable(accuracy accuracy.cpp)
 target_link_libraries(accuracy PRIVATE magcal::pipeline magcal::core magcal::io fmt::fmt
                                        nlohmann_json::nlohmann_json)
+
+# One update of the orientation filter against the per-sample compass (docs/ahrs.md).
+add_executable(bench_ahrs bench_ahrs.cpp)
+target_link_libraries(bench_ahrs PRIVATE magcal::core benchmark::benchmark)

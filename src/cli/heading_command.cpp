@@ -423,7 +423,7 @@ void add_heading_command(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--rate", args->orient.rate_hz,
                   "Rows per second, for the filter, instead of the time column")
-      ->check(CLI::PositiveNumber);
+      ->check(number_within({0, 1e6, true, false}, "rows per second"));
   add_dip_option(cmd, &args->orient.dip_deg,
                  "Local inclination in degrees, positive down, for the filter's disturbance\n"
                  "test (default: learned from the data; --location with --date gives it)");
