@@ -287,7 +287,11 @@ int write_output(const HeadingArgs& a, const HeadingSetup& s, HeadingCounts* cou
     *counts = write_headings(a, s, out);
     if (file) file->commit();
   } catch (const io::InputError& e) {
-    fmt::print(stderr, "magcal heading: error: {}\n", time_input_error_message(e, false));
+    const bool gyro = e.kind() == io::InputErrorKind::kMissingExtraColumn &&
+                      std::string_view(e.what()).find("no gyroscope column") != std::string::npos;
+    fmt::print(stderr, "magcal heading: error: {}\n",
+               gyro ? std::string(e.what()) + " (check --gyro-columns)"
+                    : time_input_error_message(e, false));
     return kExitInput;
   } catch (const std::invalid_argument& e) {  // --keep-columns naming no column of the file
     fmt::print(stderr, "magcal heading: error: {}\n", e.what());

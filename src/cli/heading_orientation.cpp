@@ -30,7 +30,11 @@ std::vector<std::string> gyro_names(char axis) {
   for (const char* stem : {"gyr_", "gyro_", "gyroscope_", "g", "w", "gyr", "gyro"})
     for (const char* unit : {"_rad_s", "_deg_s", "_dps", "_rads", ""})
       out.push_back(fmt::format("{}{}{}", stem, axis, unit));
-  out.push_back(fmt::format("rotationRate{}", static_cast<char>(std::toupper(axis))));
+  const char upper = static_cast<char>(std::toupper(axis));
+  out.push_back(fmt::format("rotationRate{}", upper));
+  // x-io's exports: "Gyroscope X (deg/s)".
+  for (const char* unit : {" (deg/s)", " (rad/s)", ""})
+    out.push_back(fmt::format("Gyroscope {}{}", upper, unit));
   return out;
 }
 

@@ -291,6 +291,12 @@ TEST_F(AhrsHeadingCli, RefusesWhatTheFilterCannotUse) {
   EXPECT_NE(r.err.find("back.csv:4"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("larger than the previous row's"), std::string::npos) << r.err;
   EXPECT_FALSE(magcal::test::fs::exists(path("o.csv")));
+  // A --gyro-columns name the header lacks.
+  r = run("heading -c '" + cal + "' '" + path("back.csv") + "' --gyro-columns gx,gy,nope");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("found no gyroscope column: no column is named 'nope'"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("(check --gyro-columns)"), std::string::npos) << r.err;
   // --rate instead of the time column.
   r = run("heading -c '" + cal + "' '" + path("back.csv") + "' --rate 100 -o '" + path("o.csv") +
           "'");
