@@ -49,12 +49,14 @@ struct Outcome {
   double max_error_after_recovery_deg = 0;
   double max_error_last_30s_deg = 0;
   Vec3d bias = Vec3d::Zero();
+  double reference_norm = 0;
+  bool disturbed_at_end = false;
 };
 
 // Runs the filter over the scenario: every sensor at its own (jittered) times, the truth
 // integrated in steps of 1 ms between them.
 Outcome run(const Scenario& sc, Filter::Settings settings = Filter::Settings()) {
-  settings.field_strength = 50.0f;
+  if (settings.field_strength == 0.0f) settings.field_strength = 50.0f;
   Filter f(settings);
   std::mt19937 rng(7);
   std::normal_distribution<double> n01(0, 1);
@@ -111,6 +113,8 @@ Outcome run(const Scenario& sc, Filter::Settings settings = Filter::Settings()) 
     }
   }
   out.bias = f.gyro_bias().cast<double>();
+  out.reference_norm = f.mag_reference_norm();
+  out.disturbed_at_end = f.mag_disturbed();
   return out;
 }
 
@@ -181,6 +185,31 @@ TEST(OrientationFilter, DifferentAndIrregularRates) {
   EXPECT_LT(o.max_error_deg, 1.5);
   EXPECT_LT(o.final_error_deg, 0.5);
   EXPECT_LT((o.bias - sc.bias_rad_s).norm() / kDeg, 0.1);
+}
+
+}  // namespace
+
+namespace {
+
+// A wrong F (60 for a field of 50: every sample fails the 4 % norm test): the field, consistent
+// while the sensor turns, becomes the new reference after 20 s, and the heading is right by the
+// end. With the new reference disabled the field stays rejected to the end.
+TEST(OrientationFilter, WrongFieldStrengthBecomesTheNewReference) {
+  Scenario sc;
+  sc.duration_s = 60;
+  sc.rest_s = 2;
+  sc.bias_rad_s = Vec3d(0.1, -0.1, 0.2) * kDeg;
+  Filter::Settings wrong_f;
+  wrong_f.field_strength = 60.0f;
+  const Outcome o = run(sc, wrong_f);
+  EXPECT_NEAR(o.reference_norm, 50.0, 1.0);
+  EXPECT_FALSE(o.disturbed_at_end);
+  EXPECT_LT(o.max_error_last_30s_deg, 2.0);
+  Filter::Settings never = wrong_f;
+  never.mag_new_reference_s = 0;
+  const Outcome held = run(sc, never);
+  EXPECT_TRUE(held.disturbed_at_end);
+  EXPECT_NEAR(held.reference_norm, 60.0, 1e-3);
 }
 
 }  // namespace
