@@ -20,3 +20,6 @@ target_link_libraries(accuracy PRIVATE magcal::pipeline magcal::core magcal::io 
 # in the same run: MB/s and samples/s (docs/performance.md, "Readers").
 add_executable(bench_readers bench_readers.cpp)
 target_link_libraries(bench_readers PRIVATE magcal::io benchmark::benchmark)
+# One update of the orientation filter against the per-sample compass (docs/ahrs.md).
+add_executable(bench_ahrs bench_ahrs.cpp)
+target_link_libraries(bench_ahrs PRIVATE magcal::core benchmark::benchmark)

@@ -34,7 +34,8 @@ magcal_add_test(test_core
   core/test_alignment.cpp
   core/test_stop_reason.cpp
   core/test_coverage.cpp
-  core/test_numeric_scales.cpp)
+  core/test_numeric_scales.cpp
+  core/test_orientation_filter.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
 # The slow tests (MAGCAL_BUILD_SLOW_TESTS, label "slow"): those that compile magcal's sources
@@ -173,6 +174,12 @@ if(MAGCAL_BUILD_CLI)
   magcal_add_test(test_quality_cli cli/test_quality_cli.cpp)
   target_compile_definitions(test_quality_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
   add_dependencies(test_quality_cli magcal)
+
+  # The orientation filter judged on BROAD trials 01 and 32 (issue 19; docs/accuracy.md).
+  magcal_add_test(test_ahrs_broad cli/test_ahrs_broad.cpp)
+  target_compile_definitions(test_ahrs_broad PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>")
+  target_link_libraries(test_ahrs_broad PRIVATE magcal::io magcal::core)
+  add_dependencies(test_ahrs_broad magcal)
 
   magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp cli/test_export_cli.cpp
                   cli/test_dataflash_cli.cpp)
