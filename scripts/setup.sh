@@ -15,7 +15,8 @@ cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config ccache libeigen3-dev libcli11-dev nlohmann-json3-dev libfmt-dev
           libssl-dev libgtest-dev libgmock-dev libbenchmark-dev time bc clang libclang-rt-14-dev
-          python3 chromium)
+          python3 chromium gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
+          qemu-system-arm)
 apt_lock_timeout_s=300
 
 # apt_get ARGS...: apt-get ARGS as root, waiting for the package lock (see above).

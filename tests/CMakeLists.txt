@@ -107,6 +107,39 @@ if(MAGCAL_BUILD_SLOW_TESTS)
                        LABELS slow)
 endif()
 
+# magcal::core on a microcontroller (tests/target/, docs/embedded.md): cross-compiled for a
+# Cortex-M4F, run under QEMU (mps2-an386) and compared with the host's double results computed by
+# target_host_reference. A slow test (it compiles the core again, for the target); labelled
+# target too. Without the toolchain it fails, saying what to install, unless
+# MAGCAL_TARGET_TOOLCHAIN_REQUIRED is OFF (then it is left out, with a configure message).
+if(MAGCAL_BUILD_SLOW_TESTS)
+  option(MAGCAL_TARGET_TOOLCHAIN_REQUIRED
+         "Fail the on-target test when arm-none-eabi-gcc or qemu-system-arm is missing" ON)
+  find_program(MAGCAL_ARM_NONE_EABI_GCC arm-none-eabi-gcc)
+  find_program(MAGCAL_QEMU_SYSTEM_ARM qemu-system-arm)
+  if(MAGCAL_ARM_NONE_EABI_GCC AND MAGCAL_QEMU_SYSTEM_ARM)
+    add_executable(target_host_reference target/host_reference.cpp)
+    target_link_libraries(target_host_reference PRIVATE magcal::core)
+    target_compile_options(target_host_reference PRIVATE ${MAGCAL_WARNINGS})
+    add_test(NAME target_qemu
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/target/run.sh ${PROJECT_SOURCE_DIR}
+                     ${CMAKE_CURRENT_BINARY_DIR}/target $<TARGET_FILE:target_host_reference>
+                     "${CMAKE_CXX_COMPILER_LAUNCHER}")
+    set_tests_properties(target_qemu PROPERTIES PROCESSORS 2 TIMEOUT 1800 LABELS "slow;target")
+  elseif(MAGCAL_TARGET_TOOLCHAIN_REQUIRED)
+    set(_missing "target_qemu: arm-none-eabi-gcc or qemu-system-arm not found: install"
+        "gcc-arm-none-eabi, libnewlib-arm-none-eabi, libstdc++-arm-none-eabi-newlib and"
+        "qemu-system-arm (./scripts/setup.sh does), or configure with"
+        "-DMAGCAL_TARGET_TOOLCHAIN_REQUIRED=OFF to leave this test out")
+    list(JOIN _missing " " _missing)
+    add_test(NAME target_qemu COMMAND sh -c "echo '${_missing}'; exit 1")
+    set_tests_properties(target_qemu PROPERTIES LABELS "slow;target")
+  else()
+    message(STATUS "magcal: no on-target test (arm-none-eabi-gcc or qemu-system-arm not found, "
+                   "MAGCAL_TARGET_TOOLCHAIN_REQUIRED=OFF)")
+  endif()
+endif()
+
 # The desktop tier (MAGCAL_BUILD_IO).
 if(MAGCAL_BUILD_IO)
   magcal_add_test(test_io

@@ -1,0 +1,40 @@
+# The on-target programs: magcal::core cross-compiled for a Cortex-M4F and run under QEMU
+# (mps2-an386). A project of its own, configured with cmake/arm-none-eabi-cortex-m4f.cmake;
+# tests/target/run.sh configures, builds and runs it (the CTest test target_qemu).
+#
+# It takes magcal in as a firmware project would: add_subdirectory with the desktop tier off,
+# linking magcal::core (Eigen is the one dependency, docs/embedded.md).
+cmake_minimum_required(VERSION 3.20)
+project(magcal_target LANGUAGES C CXX)
+
+set(MAGCAL_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../.. CACHE PATH "magcal's source tree")
+set(MAGCAL_BUILD_IO OFF)
+set(MAGCAL_BUILD_CLI OFF)
+set(MAGCAL_BUILD_TESTS OFF)
+set(MAGCAL_BUILD_EXAMPLES OFF)
+set(MAGCAL_BUILD_BENCH OFF)
+set(MAGCAL_INSTALL OFF)
+add_subdirectory(${MAGCAL_SOURCE_DIR} magcal EXCLUDE_FROM_ALL)
+
+# The machine: vector table, reset handler, semihosting, counter, stack painting.
+add_library(target_support STATIC startup.c)
+target_include_directories(target_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(target_support PRIVATE -Wall -Wextra -Werror)
+set(MAGCAL_TARGET_LINKER_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/mps2_an386.ld)
+
+# magcal_target_program(<name> <source>...): <name>.elf linked with the startup and the linker
+# script, with a map file; -u _printf_float lets newlib-nano's printf print floats.
+function(magcal_target_program name)
+  add_executable(${name} ${ARGN})
+  set_target_properties(${name} PROPERTIES SUFFIX .elf)
+  target_link_libraries(${name} PRIVATE target_support)
+  target_compile_features(${name} PRIVATE cxx_std_20)
+  target_compile_options(${name} PRIVATE -Wall -Wextra -Werror)
+  target_link_options(${name} PRIVATE -T${MAGCAL_TARGET_LINKER_SCRIPT}
+                      -Wl,-Map=$<TARGET_FILE_DIR:${name}>/${name}.map)
+  set_target_properties(${name} PROPERTIES LINK_DEPENDS ${MAGCAL_TARGET_LINKER_SCRIPT})
+endfunction()
+
+magcal_target_program(core_on_target core_on_target.cpp)
+target_link_libraries(core_on_target PRIVATE magcal::core)
+target_link_options(core_on_target PRIVATE -u _printf_float)

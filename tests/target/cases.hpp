@@ -1,0 +1,109 @@
+// cases.hpp - the inputs of the on-target comparison, generated identically on the host and on
+// the Cortex-M4F (tests/target/core_on_target.cpp, tests/target/host_reference.cpp).
+//
+// Every number comes from a 32-bit linear congruential generator (integer arithmetic only, the
+// same on both machines) and is rounded to float before use, so that the target's float run and
+// the host's double reference see bit-identical samples. The transcendental functions of the
+// generator (sqrt, sin, cos in double) may differ in the last bit between newlib and glibc; a
+// sample is then rounded to the same float all but never, and a one-ulp difference of a float
+// input is far inside the tolerances (host_reference.cpp).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "magcal/core/types.hpp"
+
+namespace magcal::target {
+
+/// Samples of the distortion case: a full-sphere tumble in a field of F = 50 (uT) with hard iron
+/// b = (120, -45, 60) and a full soft iron (axes 1.15, 0.9, 1.0 with off-diagonals), Gaussian-like
+/// noise of 0.25 uT (sum of four uniforms).
+inline constexpr int kSamples = 300;
+inline constexpr double kField = 50.0;
+inline constexpr double kHardIron[3] = {120.0, -45.0, 60.0};
+/// The distortion A with m_raw = A m_true + b (its inverse is the soft iron W up to scale).
+inline constexpr double kDistortion[3][3] = {
+    {1.15, 0.06, -0.03}, {0.06, 0.90, 0.04}, {-0.03, 0.04, 1.00}};
+inline constexpr double kNoise = 0.25;
+
+class Lcg {
+ public:
+  explicit Lcg(std::uint32_t seed) : state_(seed) {}
+  /// Uniform in [0, 1), 24 bits.
+  double uniform() {
+    state_ = state_ * 1664525u + 1013904223u;
+    return static_cast<double>(state_ >> 8) / 16777216.0;
+  }
+  /// Zero mean, unit variance (Irwin-Hall with four terms).
+  double normal() {
+    return (uniform() + uniform() + uniform() + uniform() - 2.0) * 1.7320508075688772;
+  }
+
+ private:
+  std::uint32_t state_;
+};
+
+/// The i-th raw sample, rounded to float, as Scalar.
+template <typename Scalar>
+void make_samples(core::Vector3<Scalar>* out, int count, std::uint32_t seed = 12345u) {
+  Lcg lcg(seed);
+  constexpr double kTwoPi = 6.283185307179586;
+  for (int i = 0; i < count; ++i) {
+    const double z = 2.0 * lcg.uniform() - 1.0;
+    const double phi = kTwoPi * lcg.uniform();
+    const double r = std::sqrt(1.0 - z * z);
+    const double u[3] = {kField * r * std::cos(phi), kField * r * std::sin(phi), kField * z};
+    for (int k = 0; k < 3; ++k) {
+      double v = kHardIron[k] + kNoise * lcg.normal();
+      for (int j = 0; j < 3; ++j) v += kDistortion[k][j] * u[j];
+      out[i][k] = static_cast<Scalar>(static_cast<float>(v));
+    }
+  }
+}
+
+/// Poses of the heading case: yaw, pitch, roll (degrees) in a field of dip 60 degrees.
+struct Pose {
+  double yaw_deg, pitch_deg, roll_deg;
+};
+inline constexpr int kPoses = 6;
+inline constexpr Pose kPosesDeg[kPoses] = {{0, 0, 0},      {90, 10, 20},   {200, -30, 15},
+                                           {315, 45, -40}, {47, -75, 170}, {133, 5, -5}};
+
+/// The calibrated field and the specific force seen in the NED body frame at `pose` (field 50 at
+/// dip 60, g = 9.80665), rounded to float (docs/conventions.md: v_body = R^T v_world with
+/// R = Rz(yaw) Ry(pitch) Rx(roll)).
+template <typename Scalar>
+void make_pose(const Pose& pose, core::Vector3<Scalar>* m_body, core::Vector3<Scalar>* f_body) {
+  constexpr double kDeg = 0.017453292519943295;
+  const double cy = std::cos(pose.yaw_deg * kDeg), sy = std::sin(pose.yaw_deg * kDeg);
+  const double cp = std::cos(pose.pitch_deg * kDeg), sp = std::sin(pose.pitch_deg * kDeg);
+  const double cr = std::cos(pose.roll_deg * kDeg), sr = std::sin(pose.roll_deg * kDeg);
+  // R = Rz Ry Rx, row-major.
+  const double r[3][3] = {{cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr},
+                          {sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr},
+                          {-sp, cp * sr, cp * cr}};
+  const double m_world[3] = {50.0 * 0.5, 0.0, 50.0 * 0.8660254037844386};
+  const double f_world[3] = {0.0, 0.0, -9.80665};
+  for (int k = 0; k < 3; ++k) {
+    double m = 0, f = 0;
+    for (int j = 0; j < 3; ++j) {
+      m += r[j][k] * m_world[j];  // R^T
+      f += r[j][k] * f_world[j];
+    }
+    (*m_body)[k] = static_cast<Scalar>(static_cast<float>(m));
+    (*f_body)[k] = static_cast<Scalar>(static_cast<float>(f));
+  }
+}
+
+/// Points of the geomagnetic case (WMM2025): latitude, longitude (degrees), height (km), year.
+struct GeomagPoint {
+  double latitude_deg, longitude_deg, height_km, year;
+};
+inline constexpr int kGeomagPoints = 4;
+inline constexpr GeomagPoint kGeomagPointsDeg[kGeomagPoints] = {{80.0, 0.0, 0.0, 2025.0},
+                                                                {0.0, 120.0, 0.0, 2025.0},
+                                                                {-80.0, 240.0, 0.0, 2025.0},
+                                                                {59.9, 10.75, 0.1, 2026.5}};
+
+}  // namespace magcal::target
