@@ -44,23 +44,40 @@ class Lcg {
   std::uint32_t state_;
 };
 
-/// The i-th raw sample, rounded to float, as Scalar.
-template <typename Scalar>
-void make_samples(core::Vector3<Scalar>* out, int count, std::uint32_t seed = 12345u) {
-  Lcg lcg(seed);
-  constexpr double kTwoPi = 6.283185307179586;
-  for (int i = 0; i < count; ++i) {
-    const double z = 2.0 * lcg.uniform() - 1.0;
-    const double phi = kTwoPi * lcg.uniform();
+/// The samples of the distortion case one at a time, rounded to float (as Scalar).
+class TumbleStream {
+ public:
+  explicit TumbleStream(std::uint32_t seed = 12345u) : lcg_(seed) {}
+  template <typename Scalar>
+  core::Vector3<Scalar> next() {
+    constexpr double kTwoPi = 6.283185307179586;
+    const double z = 2.0 * lcg_.uniform() - 1.0;
+    const double phi = kTwoPi * lcg_.uniform();
     const double r = std::sqrt(1.0 - z * z);
     const double u[3] = {kField * r * std::cos(phi), kField * r * std::sin(phi), kField * z};
+    core::Vector3<Scalar> out;
     for (int k = 0; k < 3; ++k) {
-      double v = kHardIron[k] + kNoise * lcg.normal();
+      double v = kHardIron[k] + kNoise * lcg_.normal();
       for (int j = 0; j < 3; ++j) v += kDistortion[k][j] * u[j];
-      out[i][k] = static_cast<Scalar>(static_cast<float>(v));
+      out[k] = static_cast<Scalar>(static_cast<float>(v));
     }
+    return out;
   }
+
+ private:
+  Lcg lcg_;
+};
+
+/// The first `count` samples of TumbleStream(seed).
+template <typename Scalar>
+void make_samples(core::Vector3<Scalar>* out, int count, std::uint32_t seed = 12345u) {
+  TumbleStream stream(seed);
+  for (int i = 0; i < count; ++i) out[i] = stream.next<Scalar>();
 }
+
+/// The calibrator's stream: samples at 100 Hz (time stamps i * 10 ms).
+inline constexpr int kStreamSamples = 3000;
+inline constexpr std::uint32_t kStreamSeed = 777u;
 
 /// Poses of the heading case: yaw, pitch, roll (degrees) in a field of dip 60 degrees.
 struct Pose {

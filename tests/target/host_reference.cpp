@@ -3,7 +3,8 @@
 // float results lie within the stated tolerances, the target's double results (the geomagnetic
 // model) within rounding, and that the instruction counter reads 30,002 instructions as such.
 //
-//   host_reference TARGET_OUTPUT_FILE
+//   host_reference core TARGET_OUTPUT_FILE          (core_on_target's output)
+//   host_reference calibrator TARGET_OUTPUT_FILE    (calibrator_on_target's output)
 //
 // Prints a line per compared result with the largest difference seen and its tolerance; exits 1
 // when any result is missing, differs beyond its tolerance, or the target did not finish.
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "cases.hpp"
+#include "magcal/core/calibrator.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
 #include "magcal/core/ellipsoid_rls.hpp"
 #include "magcal/core/geomag.hpp"
@@ -44,6 +46,14 @@ constexpr double kHeadingToleranceDeg = 1e-9;
 // The geomagnetic model in double on both (software double on the Cortex-M4F): last bits.
 constexpr double kGeomagToleranceNt = 1e-6;
 constexpr double kGeomagToleranceDeg = 1e-9;
+
+// The calibrator: the host runs the same float code on the same stream; only the compilers'
+// contraction of a * b + c and the libraries' last bits differ, so its calibration is the target's
+// to the fits' rounding (as kFitTolerance). Against the host's double ML fit of the same model on
+// the calibrator's final buffer (the desktop's answer to the same data): the calibrator stops
+// Levenberg-Marquardt on its own rules in float, within a small part of the fit's own 1-sigma.
+constexpr double kCalibratorTolerance = 2e-4;
+constexpr double kCalibratorVsMlTolerance = 1e-3;
 
 int g_failures = 0;
 
@@ -138,28 +148,29 @@ void compare_calibration(const std::map<std::string, std::vector<std::string>>& 
   compare(key, numbers(out, key, 13), expected, tolerance, "(b, F: uT; W)");
 }
 
-}  // namespace
+using Output = std::map<std::string, std::vector<std::string>>;
 
-int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::printf("usage: host_reference TARGET_OUTPUT_FILE\n");
-    return 2;
+// The instruction and stack figures of the target's output.
+void print_costs(const Output& out) {
+  for (const auto& [key, fields] : out) {
+    if (key.rfind("instructions ", 0) == 0 && !fields.empty()) {
+      const auto stack = out.find("stack " + key.substr(13));
+      std::printf("     %-24s %12s instructions, stack %s bytes\n", key.substr(13).c_str(),
+                  fields[0].c_str(),
+                  stack != out.end() && !stack->second.empty() ? stack->second[0].c_str() : "?");
+    }
   }
-  const auto out = read_output(argv[1]);
-  if (out.find("done") == out.end()) {
-    std::printf("FAIL the target program did not finish (no \"done\" line)\n");
-    ++g_failures;
-  }
+}
 
+void check_core(const Output& out) {
   // The counter: 30,002 instructions of a known loop (ticks minus the empty measurement's).
   const std::vector<double> counter = numbers(out, "counter_check", 3);
   if (counter.size() == 3) {
     const double instructions = (counter[1] - counter[2]) * 5.0 / 8.0;
     const bool ok = std::fabs(instructions - counter[0]) <= 8.0;
-    std::printf(
-        "%s counter          %.0f ticks for %.0f instructions: %.1f instructions at 5/8 "
-        "instruction per tick\n",
-        ok ? "ok  " : "FAIL", counter[1] - counter[2], counter[0], instructions);
+    std::printf("%s counter          %.0f ticks for %.0f instructions: %.1f instructions at 5/8 "
+                "instruction per tick\n",
+                ok ? "ok  " : "FAIL", counter[1] - counter[2], counter[0], instructions);
     if (!ok) ++g_failures;
   }
 
@@ -215,14 +226,100 @@ int main(int argc, char** argv) {
             "(nT; deg)");
   }
 
-  for (const auto& [key, fields] : out) {
-    if (key.rfind("instructions ", 0) == 0 && !fields.empty()) {
-      const auto stack = out.find("stack " + key.substr(13));
-      std::printf("     %-24s %12s instructions, stack %s bytes\n", key.substr(13).c_str(),
-                  fields[0].c_str(),
-                  stack != out.end() && !stack->second.empty() ? stack->second[0].c_str() : "?");
-    }
+}
+
+void check_calibrator(const Output& out) {
+  core::Calibrator calibrator;
+  target::TumbleStream stream(target::kStreamSeed);
+  for (int i = 0; i < target::kStreamSamples; ++i) {
+    calibrator.add_sample(stream.next<float>(), static_cast<std::uint32_t>(i) * 10u);
+    calibrator.step();
   }
+  if (!calibrator.has_calibration()) {
+    std::printf("FAIL calibrator       the host's calibrator accepted no calibration\n");
+    ++g_failures;
+    return;
+  }
+  const core::CalibratorQuality& q = calibrator.quality();
+  const std::vector<double> quality = numbers(out, "quality", 6);
+  if (quality.size() == 6) {
+    const bool ok = quality[0] == 1 && quality[1] == static_cast<double>(q.model);
+    std::printf("%s calibrator model  target %s (%g fits, %g accepted), host %s (%u fits, %u "
+                "accepted)\n",
+                ok ? "ok  " : "FAIL",
+                quality[0] == 1 ? core::to_string(static_cast<core::ModelKind>(quality[1])) : "none",
+                quality[2], quality[3], core::to_string(q.model), q.fits, q.accepted);
+    if (!ok) ++g_failures;
+  }
+  const core::Calibration<float>& c = calibrator.calibration();
+  core::Calibration<double> host;
+  host.hard_iron = c.hard_iron.cast<double>();
+  host.soft_iron = c.soft_iron.cast<double>();
+  host.field_strength = static_cast<double>(c.field_strength);
+  host.model = c.model;
+  const std::vector<double> got = numbers(out, "calibrator", 13);
+  std::vector<double> expected, tolerance;
+  auto add_calibration = [&](const core::Calibration<double>& cal, double relative) {
+    expected.clear();
+    tolerance.clear();
+    for (int i = 0; i < 3; ++i) {
+      expected.push_back(cal.hard_iron[i]);
+      tolerance.push_back(relative * cal.field_strength);
+    }
+    for (int i = 0; i < 9; ++i) {
+      expected.push_back(cal.soft_iron(i / 3, i % 3));
+      tolerance.push_back(relative);
+    }
+    expected.push_back(cal.field_strength);
+    tolerance.push_back(relative * cal.field_strength);
+  };
+  add_calibration(host, kCalibratorTolerance);
+  compare("calibrator", got, expected, tolerance, "(b, F: uT; W)");
+
+  // The target's final buffer, fitted on the host in double by ml with the calibrator's model.
+  const std::vector<double> buffered = numbers(out, "buffered", 1);
+  if (buffered.size() != 1) return;
+  std::vector<V3> points;
+  for (int i = 0; i < static_cast<int>(buffered[0]); ++i) {
+    const std::vector<double> p = numbers(out, "buffer" + std::to_string(i), 3);
+    if (p.size() == 3) points.emplace_back(p[0], p[1], p[2]);
+  }
+  core::MlFitOptions<double> options;
+  options.model = quality.size() == 6 ? static_cast<core::ModelKind>(quality[1]) : q.model;
+  options.loss = core::RobustLoss::kAuto;
+  const auto ml = core::fit_ml(std::span<const V3>(points), options);
+  if (!core::usable(ml.status)) {
+    std::printf("FAIL calibrator_ml   the host's ml fit of the target's buffer failed: %s\n",
+                core::to_string(ml.status));
+    ++g_failures;
+    return;
+  }
+  add_calibration(ml.calibration, kCalibratorVsMlTolerance);
+  compare("calibrator_vs_ml", got, expected, tolerance, "(b, F: uT; W)");
+  std::printf("     ml on the target's %zu buffered samples: b 1-sigma %.3g %.3g %.3g uT\n",
+              points.size(), ml.uncertainty.hard_iron_sigma[0], ml.uncertainty.hard_iron_sigma[1],
+              ml.uncertainty.hard_iron_sigma[2]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string mode = argc == 3 ? argv[1] : "";
+  if (mode != "core" && mode != "calibrator") {
+    std::printf("usage: host_reference core|calibrator TARGET_OUTPUT_FILE\n");
+    return 2;
+  }
+  const Output out = read_output(argv[2]);
+  if (out.find("done") == out.end()) {
+    std::printf("FAIL the target program did not finish (no \"done\" line)\n");
+    ++g_failures;
+  }
+  if (mode == "core") {
+    check_core(out);
+  } else {
+    check_calibrator(out);
+  }
+  print_costs(out);
   if (g_failures != 0) {
     std::printf("host_reference: %d failed\n", g_failures);
     return 1;
