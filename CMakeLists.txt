@@ -104,7 +104,8 @@ set(MAGCAL_CORE_SOURCES
     # from data/geomag/ and committed (the core parses no text at run time). The test
     # geomag_coefficients_up_to_date fails when it differs from what the data gives.
     src/core/geomag_coefficients.cpp
-    src/core/alignment.cpp)
+    src/core/alignment.cpp
+    src/core/calibrator.cpp)
 
 list(TRANSFORM MAGCAL_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/
      OUTPUT_VARIABLE MAGCAL_CORE_SOURCES_ABS)
@@ -113,6 +114,12 @@ magcal_add_library(core ${MAGCAL_CORE_SOURCES})
 target_link_libraries(magcal_core PUBLIC Eigen3::Eigen)
 # GCC 12 false positive inside Eigen 3.4 LDLT
 target_compile_options(magcal_core PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+
+# The C API (include/magcal/magcal.h, C99): magcal::capi, the core's calibrator, heading and
+# geomagnetic model behind extern "C" calls on caller-provided storage. Firmware tier too: no heap,
+# no exceptions (docs/embedded.md, "The C API").
+magcal_add_library(capi src/capi/magcal_c.cpp)
+target_link_libraries(magcal_capi PUBLIC magcal::core)
 
 # ---------------------------------------------------------------------------------------------
 # Desktop tier (MAGCAL_BUILD_IO): libraries on top of magcal::core that may allocate, throw, use
@@ -242,6 +249,7 @@ if(MAGCAL_INSTALL)
               DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/magcal)
     endif()
   endforeach()
+  install(FILES include/magcal/magcal.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/magcal)
   install(EXPORT magcalTargets NAMESPACE magcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
   configure_package_config_file(cmake/magcalConfig.cmake.in
                                 ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake

@@ -213,79 +213,92 @@ class Calibrator {
   RestoreStatus restore(const std::uint8_t* data, std::size_t size);
 
  private:
-  // The running fit's state (the pass over the buffer and the model being fitted).
+  // The running fit's state: the pass over the buffer and the model being fitted.
   struct Fit {
-    enum class Phase : std::uint8_t { kIdle, kGather, kPass, kSolve, kHistogram, kFinish };
+    enum class Phase : std::uint8_t { kIdle, kGather, kPass, kSolve, kHistogram, kCompare };
     Phase phase = Phase::kIdle;
     std::uint8_t model = 0;   // 0 offset, 1 diagonal, 2 full
     std::uint8_t robust = 0;  // 1 while the Cauchy refinement runs
     std::uint8_t histogram_level = 0;
-    std::uint16_t cursor = 0;  // next slot of the pass
+    std::uint8_t chosen = 0;
+    bool trial_is_start = false;  // the pass evaluates a start point (nothing to compare with)
+    std::uint16_t cursor = 0;     // next slot of the pass
     std::uint16_t iteration = 0;
-    std::uint16_t count = 0;      // samples in the pass
-    bool trial_is_start = false;  // the pass evaluates the start point (no comparison)
+    std::uint16_t count = 0;  // samples in the buffer at the start
     float lambda = 1e-3f;
-    // Normalisation (x_n = (x - center) / scale) and scatter, from the gather pass.
+    // Normalisation (x_n = (x - center) / scale), scatter and spreads, from the gather pass.
+    Vector3<float> reference = Vector3<float>::Zero();
     Vector3<float> center = Vector3<float>::Zero();
     float scale = 1.0f;
-    std::array<float, 9> gather{};  // sum d, sum d d^T (upper 6) about the first sample
-    Vector3<float> reference = Vector3<float>::Zero();
-    // theta = [b (3), w (up to 6)], normalised units; the accepted point and the trial.
+    std::array<float, 9> gather{};  // sum d, sum d d^T (6) about the reference
+    std::array<float, 3> spread{};
+    // theta = [b (3), w (up to 6)], normalised units: the current point and the trial.
     std::array<float, 9> theta{};
     std::array<float, 9> trial{};
-    // Sums at theta (cur) and at the trial point (acc): J^T J lower triangle, J^T r, cost.
+    // Sums at theta (cur) and at the trial (acc): J^T J lower triangle, J^T r, cost.
     std::array<float, 45> cur_jtj{};
     std::array<float, 9> cur_jtr{};
     float cur_cost = 0.0f;
     std::array<float, 45> acc_jtj{};
     std::array<float, 9> acc_jtr{};
     float acc_cost = 0.0f;
-    float acc_far = 0.0f;  // samples beyond the far threshold (robust decision)
-    // Robust loss: scale sigma (normalised), threshold t; histogram of |r| for the median.
+    float acc_far = 0.0f;  // samples beyond far_threshold (the robust decision)
+    // The robust loss's scale (normalised units) and the histogram of |r| for its median.
     float sigma = 0.0f;
-    float hist_lo = 0.0f, hist_hi = 0.0f;
+    float far_threshold = 0.0f;
+    float hist_lo = 0.0f, hist_hi = 0.0f, hist_below = 0.0f;
     std::array<std::uint16_t, 32> hist{};
-    float hist_below = 0.0f;
-    // Per model: its result, in input units, and its figures.
+    float compare_t = 0.0f;  // the candidate's loss threshold, input units (0: least squares)
+    // Per model: its result (input units) and figures.
     std::array<Calibration<float>, 3> result{};
-    std::array<float, 3> cost{};
-    std::array<float, 3> noise{};
-    std::array<float, 3> b_sigma_max{};
+    std::array<float, 3> cost{};    // sum rho, normalised units
+    std::array<float, 3> noise{};   // residual sigma, input units
+    std::array<float, 3> loss_t{};  // Cauchy threshold, input units; 0: least squares
     std::array<Vector3<float>, 3> b_sigma{};
     std::array<bool, 3> ok{};
-    float noise_offset = 0.0f;
     GeometryKind geometry = GeometryKind::kIdentical;
     FitStatus status = FitStatus::kTooFewSamples;
   };
 
   int cell_of(const Vector3<float>& m_raw) const;
   void store(const Vector3<float>& m_raw, int cell);
-  void update_disturbance(const Vector3<float>& m_raw);
+  void update_disturbance(const Vector3<float>& m_raw, int cell);
+  bool trusted(int cell) const;
   void start_fit();
-  void begin_pass();
+  void begin_pass(Fit::Phase phase);
   bool run_pass_slice();
+  void end_gather();
+  void start_model();
   void end_pass();
   void solve_step();
-  void finish_model(bool ok);
-  void end_fit();
-  float cost_of(const Calibration<float>& c, float sigma) const;
+  void finish_model(FitStatus status);
+  void end_histogram();
+  void record_model(FitStatus status);
+  void next_model();
+  void choose();
+  void accept();
+  void end_fit(CalibratorRefusal refusal, StepResult result = StepResult::kRefused);
 
   CalibratorSettings settings_{};
-  // The buffer: kSlotsPerCell slots per cell; a slot is used when its stamp's top bit is set.
+  // The buffer: kSlotsPerCell slots per cell, a slot in use when its stamp's top bit is set.
   std::array<Vector3<float>, kSlots> samples_{};
-  std::array<std::uint16_t, kSlots> stamp_{};  // time in units of 64 ms, 15 bits, top bit = used
+  std::array<std::uint16_t, kSlots> stamp_{};  // 15 bits of time in units of 64 ms, top bit: used
   Calibration<float> current_{};
   CalibratorQuality quality_{};
   Fit fit_{};
-  Vector3<float> min_ = Vector3<float>::Zero();
+  Vector3<float> min_ = Vector3<float>::Zero();  // per-axis extremes (binning before a calibration)
   Vector3<float> max_ = Vector3<float>::Zero();
   std::uint32_t time_ms_ = 0;
-  std::uint32_t seen_ = 0;              // samples given (finite)
+  std::uint32_t seen_ = 0;              // finite samples since the extremes were reset
   std::uint32_t stored_since_fit_ = 0;  // samples stored since the last fit ended
   std::uint32_t disturbed_run_ = 0;     // consecutive samples with the flag up
   float field_error_ = 0.0f;
   float candidate_cost_ = 0.0f;
   bool disturbed_ = false;
+  bool relearning_ = false;     // the buffer was started afresh; stores while disturbed
+  bool clear_pending_ = false;  // step() drops the buffer
+  bool fit_requested_ = false;
+  std::array<std::uint8_t, (kCells + 7) / 8> trusted_{};  // cells the current calibration fitted
 };
 
 }  // namespace magcal::core

@@ -41,27 +41,33 @@ class CoverageMap {
   /// The cell of a direction, or -1 for a zero or non-finite vector. A band's cell k spans the
   /// azimuths [2 pi k / cells, 2 pi (k + 1) / cells) of atan2(y, x) taken in [0, 2 pi).
   /// Written without data-dependent branches: on directions in random order, each mispredicted
-  /// branch would cost more than the arithmetic.
-  static int cell_of(double x, double y, double z) {
-    const double n = std::sqrt(x * x + y * y + z * z);
+  /// branch would cost more than the arithmetic. Scalar float computes in float throughout (the
+  /// on-device calibrator: no double arithmetic, which is software floating point on a
+  /// single-precision FPU); a direction within rounding of a cell boundary may then fall on the
+  /// other side of it than in double.
+  template <typename Scalar>
+  static int cell_of_in(Scalar x, Scalar y, Scalar z) {
+    const Scalar n = std::sqrt(x * x + y * y + z * z);
     if (!(n > 0) || !std::isfinite(n)) return -1;
     int band = 0;  // the number of band edges above z / n
     for (int b = 0; b + 1 < kBands; ++b)
-      band += z < kBandLowerZ[static_cast<std::size_t>(b)] * n ? 1 : 0;
-    return kBandFirst[static_cast<std::size_t>(band)] + sector_of(x, y, band);
+      band += z < static_cast<Scalar>(kBandLowerZ[static_cast<std::size_t>(b)]) * n ? 1 : 0;
+    return kBandFirst[static_cast<std::size_t>(band)] + sector_of<Scalar>(x, y, band);
   }
+  static int cell_of(double x, double y, double z) { return cell_of_in<double>(x, y, z); }
 
   /// The "diamond angle" of (x, y): a strictly increasing function of atan2(y, x) in [0, 2 pi),
   /// from 0 to 4 (one per quadrant), found with one division: t = |y| / (|x| + |y|) in the first
   /// quadrant, 2 - t, 2 + t, 4 - t in the others. Sectors are found by comparing it with their
   /// boundaries' diamond angles, without the arc tangent (several times cheaper, and exact to
   /// rounding, since the map from angle to diamond angle preserves order).
-  static double diamond_angle(double x, double y) {
-    const double ax = std::fabs(x), ay = std::fabs(y);
-    const double t = ax + ay > 0 ? ay / (ax + ay) : 0.0;
+  template <typename Scalar>
+  static Scalar diamond_angle(Scalar x, Scalar y) {
+    const Scalar ax = std::fabs(x), ay = std::fabs(y);
+    const Scalar t = ax + ay > 0 ? ay / (ax + ay) : Scalar(0);
     // Quadrant by table, not by branches (random directions would mispredict them).
-    static constexpr double kBase[4] = {2.0, 2.0, 4.0, 0.0};  // [right * 2 + upper]
-    static constexpr double kSign[4] = {1.0, -1.0, -1.0, 1.0};
+    static constexpr Scalar kBase[4] = {2, 2, 4, 0};  // [right * 2 + upper]
+    static constexpr Scalar kSign[4] = {1, -1, -1, 1};
     const int q = (x >= 0 ? 2 : 0) + (y >= 0 ? 1 : 0);
     return kBase[q] + kSign[q] * t;
   }
@@ -73,18 +79,20 @@ class CoverageMap {
 
   // Diamond angles of the sector boundaries 2 pi j / cells of each band, j = 0 .. cells - 1, and
   // a sentinel above every diamond angle at j = cells.
+  template <typename Scalar>
   struct Boundaries {
-    std::array<std::array<double, kMaxBandCells + 1>, kBands> d{};
+    std::array<std::array<Scalar, kMaxBandCells + 1>, kBands> d{};
     Boundaries() {
       for (int b = 0; b < kBands; ++b) {
         const int cells = kBandCells[static_cast<std::size_t>(b)];
         auto& row = d[static_cast<std::size_t>(b)];
         for (int j = 0; j < cells; ++j) {
           const double a = 2.0 * 3.14159265358979323846 * j / cells;
-          row[static_cast<std::size_t>(j)] = diamond_angle(std::cos(a), std::sin(a));
+          row[static_cast<std::size_t>(j)] =
+              static_cast<Scalar>(diamond_angle<double>(std::cos(a), std::sin(a)));
         }
-        row[0] = 0.0;
-        row[static_cast<std::size_t>(cells)] = 5.0;
+        row[0] = 0;
+        row[static_cast<std::size_t>(cells)] = 5;
       }
     }
   };
@@ -93,13 +101,14 @@ class CoverageMap {
   // diamond angle. The diamond angle is within 4.1 degrees of the azimuth (in quarter turns),
   // less than half the narrowest sector (360 / 34 degrees), so the guess from it is off by at
   // most one sector, which one comparison each way corrects.
-  static int sector_of(double x, double y, int b) {
+  template <typename Scalar>
+  static int sector_of(Scalar x, Scalar y, int b) {
     const int cells = kBandCells[static_cast<std::size_t>(b)];
     if (cells == 1) return 0;
-    static const Boundaries table;
+    static const Boundaries<Scalar> table;
     const auto& d = table.d[static_cast<std::size_t>(b)];
-    const double a = diamond_angle(x, y);
-    int k = static_cast<int>(a * 0.25 * cells);
+    const Scalar a = diamond_angle<Scalar>(x, y);
+    int k = static_cast<int>(a * Scalar(0.25) * static_cast<Scalar>(cells));
     k = k < cells ? k : cells - 1;
     k += a >= d[static_cast<std::size_t>(k + 1)] ? 1 : 0;
     k -= a < d[static_cast<std::size_t>(k)] ? 1 : 0;
