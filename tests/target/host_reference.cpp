@@ -50,10 +50,10 @@ constexpr double kGeomagToleranceDeg = 1e-9;
 // The calibrator: the host runs the same float code on the same stream; only the compilers'
 // contraction of a * b + c and the libraries' last bits differ, so its calibration is the target's
 // to the fits' rounding (as kFitTolerance). Against the host's double ML fit of the same model on
-// the calibrator's final buffer (the desktop's answer to the same data): the calibrator stops
-// Levenberg-Marquardt on its own rules in float, within a small part of the fit's own 1-sigma.
+// the buffer the calibrator's last accepted fit used (the desktop's answer to the same data): the
+// calibrator's float Levenberg-Marquardt ends at the same minimum, to the same rounding.
 constexpr double kCalibratorTolerance = 2e-4;
-constexpr double kCalibratorVsMlTolerance = 1e-3;
+constexpr double kCalibratorVsMlTolerance = 2e-4;
 
 int g_failures = 0;
 
@@ -168,9 +168,10 @@ void check_core(const Output& out) {
   if (counter.size() == 3) {
     const double instructions = (counter[1] - counter[2]) * 5.0 / 8.0;
     const bool ok = std::fabs(instructions - counter[0]) <= 8.0;
-    std::printf("%s counter          %.0f ticks for %.0f instructions: %.1f instructions at 5/8 "
-                "instruction per tick\n",
-                ok ? "ok  " : "FAIL", counter[1] - counter[2], counter[0], instructions);
+    std::printf(
+        "%s counter          %.0f ticks for %.0f instructions: %.1f instructions at 5/8 "
+        "instruction per tick\n",
+        ok ? "ok  " : "FAIL", counter[1] - counter[2], counter[0], instructions);
     if (!ok) ++g_failures;
   }
 
@@ -225,7 +226,6 @@ void check_core(const Output& out) {
              kGeomagToleranceDeg, kGeomagToleranceDeg, kGeomagToleranceDeg},
             "(nT; deg)");
   }
-
 }
 
 void check_calibrator(const Output& out) {
@@ -244,11 +244,12 @@ void check_calibrator(const Output& out) {
   const std::vector<double> quality = numbers(out, "quality", 6);
   if (quality.size() == 6) {
     const bool ok = quality[0] == 1 && quality[1] == static_cast<double>(q.model);
-    std::printf("%s calibrator model  target %s (%g fits, %g accepted), host %s (%u fits, %u "
-                "accepted)\n",
-                ok ? "ok  " : "FAIL",
-                quality[0] == 1 ? core::to_string(static_cast<core::ModelKind>(quality[1])) : "none",
-                quality[2], quality[3], core::to_string(q.model), q.fits, q.accepted);
+    std::printf(
+        "%s calibrator model  target %s (%g fits, %g accepted), host %s (%u fits, %u "
+        "accepted)\n",
+        ok ? "ok  " : "FAIL",
+        quality[0] == 1 ? core::to_string(static_cast<core::ModelKind>(quality[1])) : "none",
+        quality[2], quality[3], core::to_string(q.model), q.fits, q.accepted);
     if (!ok) ++g_failures;
   }
   const core::Calibration<float>& c = calibrator.calibration();
@@ -276,7 +277,8 @@ void check_calibrator(const Output& out) {
   add_calibration(host, kCalibratorTolerance);
   compare("calibrator", got, expected, tolerance, "(b, F: uT; W)");
 
-  // The target's final buffer, fitted on the host in double by ml with the calibrator's model.
+  // The buffer of the target's last accepted fit, fitted on the host in double by ml with the
+  // calibrator's model.
   const std::vector<double> buffered = numbers(out, "buffered", 1);
   if (buffered.size() != 1) return;
   std::vector<V3> points;

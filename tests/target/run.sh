@@ -50,6 +50,8 @@ run_on_qemu() {
 
 run_on_qemu core_on_target
 "$host_reference" core "$work/core_on_target.out"
+run_on_qemu calibrator_on_target
+"$host_reference" calibrator "$work/calibrator_on_target.out"
 
 echo "target: sizes (arm-none-eabi-size, bytes; RAM = data + bss, without the stack)"
 (cd "$work/build" && arm-none-eabi-size ./*.elf)

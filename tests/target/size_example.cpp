@@ -36,8 +36,9 @@ core::BufferedSample g_buffer[core::Calibrator::kSlots];
 core::Vector3<float> g_points[core::Calibrator::kSlots];
 #endif
 
-core::Vector3<float> read(int at) {
-  return {g_sensor[at], g_sensor[at + 1], g_sensor[at + 2]};
+[[maybe_unused]] core::Vector3<float> read(int at) {
+  const float x = g_sensor[at], y = g_sensor[at + 1], z = g_sensor[at + 2];
+  return core::Vector3<float>(x, y, z);
 }
 
 }  // namespace
@@ -69,8 +70,10 @@ int main() {
 #endif
 #if MAGCAL_SIZE_LEVEL >= 4
   core::FieldResult field;
-  if (core::evaluate_field(core::GeomagModel::kWmm2025, {g_sensor[0], g_sensor[1], 0.0}, 2026.0,
-                           &field) == core::GeomagStatus::kOk) {
+  if (core::evaluate_field(
+          core::GeomagModel::kWmm2025,
+          {static_cast<double>(g_sensor[0]), static_cast<double>(g_sensor[1]), 0.0}, 2026.0,
+          &field) == core::GeomagStatus::kOk) {
     g_output[2] = static_cast<float>(field.value.declination_deg);
   }
 #endif
