@@ -4,8 +4,9 @@
 # (MAGCAL_BUILD_BENCH, which bench/ and scripts/accuracy.sh need), builds what that adds -- the
 # core compiled strictly (-fno-exceptions -fno-rtti, with Eigen's allocation trapped), bench/ --
 # and runs the tests labelled slow: test_core_no_malloc's cases, add_subdirectory_consumer (the
-# core built twice more, in a project of its own and without CMake) and find_package_consumer
-# (this build installed and used by another project).
+# core built twice more, in a project of its own and without CMake), find_package_consumer
+# (this build installed and used by another project) and target_qemu (the core cross-compiled for
+# a Cortex-M4F and run under QEMU against the host's results; docs/embedded.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -f build/CMakeCache.txt ]; then

@@ -39,12 +39,19 @@ magcal_target_program(core_on_target core_on_target.cpp)
 target_link_libraries(core_on_target PRIVATE magcal::core)
 target_link_options(core_on_target PRIVATE -u _printf_float)
 
-# The size examples (size_example.cpp): level 0 the startup alone, 1 the calibrator, 2 + the ML
-# fit, 3 + heading, 4 + the geomagnetic model.
-foreach(_level 0 1 2 3 4)
-  magcal_target_program(size_level${_level} size_example.cpp)
-  target_link_libraries(size_level${_level} PRIVATE magcal::core)
-  target_compile_definitions(size_level${_level} PRIVATE MAGCAL_SIZE_LEVEL=${_level})
+# The size examples (size_example.cpp): size_<parts> links the parts named (docs/embedded.md).
+foreach(_parts startup calibrator calibrator_heading calibrator_ml calibrator_ml_heading
+               calibrator_ml_heading_geomag)
+  magcal_target_program(size_${_parts} size_example.cpp)
+  target_link_libraries(size_${_parts} PRIVATE magcal::core)
+  foreach(_part CALIBRATOR ML HEADING GEOMAG)
+    string(TOLOWER ${_part} _name)
+    if(_parts MATCHES "${_name}")
+      target_compile_definitions(size_${_parts} PRIVATE MAGCAL_SIZE_${_part}=1)
+    else()
+      target_compile_definitions(size_${_parts} PRIVATE MAGCAL_SIZE_${_part}=0)
+    endif()
+  endforeach()
 endforeach()
 
 magcal_target_program(calibrator_on_target calibrator_on_target.cpp)

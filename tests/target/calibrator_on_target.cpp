@@ -27,6 +27,7 @@ std::uint32_t g_overhead_ticks = 0;
 struct Worst {
   std::uint32_t first = 0, first_stack = 0;
   std::uint32_t instructions = 0, stack = 0;
+  std::uint32_t second = 0;      // the next worst
   std::uint32_t worst_call = 0;  // its index among the calls
   std::uint32_t over_limit = 0;  // calls above `limit` instructions
   std::uint32_t limit = 0xFFFFFFFFu;
@@ -40,8 +41,11 @@ struct Worst {
       return;
     }
     if (i > instructions) {
+      second = instructions;
       instructions = i;
       worst_call = calls;
+    } else if (i > second) {
+      second = i;
     }
     if (i > limit) ++over_limit;
     if (s > stack) stack = s;
@@ -67,9 +71,10 @@ void print_worst(const char* key, const Worst& w) {
   target_printf("stack %s %lu\n", key, static_cast<unsigned long>(w.stack));
   target_printf("mean %s %lu\n", key,
                 static_cast<unsigned long>(w.calls > 1 ? w.total / (w.calls - 1) : 0u));
-  target_printf("worst %s call %lu, %lu calls above %lu of %lu\n", key,
-                static_cast<unsigned long>(w.worst_call), static_cast<unsigned long>(w.over_limit),
-                static_cast<unsigned long>(w.limit), static_cast<unsigned long>(w.calls));
+  target_printf("worst %s call %lu, next worst %lu, %lu calls above %lu of %lu\n", key,
+                static_cast<unsigned long>(w.worst_call), static_cast<unsigned long>(w.second),
+                static_cast<unsigned long>(w.over_limit), static_cast<unsigned long>(w.limit),
+                static_cast<unsigned long>(w.calls));
   target_printf("instructions %s_first %lu\n", key, static_cast<unsigned long>(w.first));
   target_printf("stack %s_first %lu\n", key, static_cast<unsigned long>(w.first_stack));
 }
