@@ -37,6 +37,16 @@ magcal_add_test(test_core
   core/test_numeric_scales.cpp)
 target_link_libraries(test_core PRIVATE magcal::core)
 
+# The C API from a C99 program, compiled as strictly as a firmware project would (the program
+# checks a simulated calibration, heading, the geomagnetic model and the state blob; exit 0).
+enable_language(C)
+add_executable(test_capi_c capi/test_capi.c)
+set_target_properties(test_capi_c PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                                             C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
+target_compile_options(test_capi_c PRIVATE -std=c99 -Wall -Wextra -Werror -pedantic)
+target_link_libraries(test_capi_c PRIVATE magcal::capi m)
+add_test(NAME capi_c99_program COMMAND test_capi_c)
+
 # The slow tests (MAGCAL_BUILD_SLOW_TESTS, label "slow"): those that compile magcal's sources
 # again -- the strictly compiled core below, the add_subdirectory and find_package consumers. A
 # plain build has them; ./scripts/test.sh leaves them out and .ci/run runs them

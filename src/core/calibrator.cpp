@@ -361,7 +361,8 @@ void Calibrator::start_fit() {
     }
 }
 
-// The pass of the current phase over up to samples_per_slice buffered samples; true when done.
+// The pass of the current phase over up to samples_per_slice buffered samples (and at most all
+// kSlots slots); true when it reached the end of the buffer.
 bool Calibrator::run_pass_slice() {
   Fit& f = fit_;
   const int k = shape_count(f.model), n = 3 + k;
@@ -542,7 +543,9 @@ void Calibrator::end_pass() {
     finish_model(FitStatus::kMaxIterations);
     return;
   }
-  f.phase = Fit::Phase::kSolve;
+  // After an accepted step the stopping rule is tested at the new point; after a rejected one
+  // the point is unchanged and only lambda grew: straight to the next damped step.
+  f.phase = f.theta == f.trial ? Fit::Phase::kSolve : Fit::Phase::kStep;
 }
 
 // One solve: the stopping rule on the Newton decrement, else the damped step and its trial pass.
@@ -561,13 +564,19 @@ void Calibrator::solve_step() {
     finish_model(FitStatus::kConverged);
     return;
   }
+  f.phase = Fit::Phase::kStep;  // the damped step in the next slice (one factorisation each)
+}
+
+// The damped step and the pass at its trial point.
+void Calibrator::damped_step() {
+  Fit& f = fit_;
+  const int n = 3 + shape_count(f.model);
   std::array<float, 9> delta{};
-  while (!damped_step_for(n, f.cur_jtj, f.cur_jtr, f.lambda, &delta)) {
+  if (!damped_step_for(n, f.cur_jtj, f.cur_jtr, f.lambda, &delta)) {
+    // A singular damped system raises lambda and is tried again in the next slice.
     f.lambda *= 10.0f;
-    if (f.lambda > kLambdaMax) {
-      finish_model(FitStatus::kDegenerate);
-      return;
-    }
+    if (f.lambda > kLambdaMax) finish_model(FitStatus::kDegenerate);
+    return;
   }
   f.trial = f.theta;
   for (int i = 0; i < n; ++i)
@@ -591,17 +600,6 @@ void Calibrator::finish_model(FitStatus status) {
   if (!usable(status)) {
     f.ok[mi] = false;
     f.status = status;
-    if (m == 0) {
-      // The offset model is the first: without it there is no noise level for the geometry
-      // gate; the spreads alone (to rounding) decide whether the data were degenerate.
-      SampleGeometry g;
-      g.samples = f.count;
-      for (int i = 0; i < 3; ++i) g.spread(i) = f.spread[static_cast<std::size_t>(i)];
-      f.geometry = classify_geometry(g, 0.0, static_cast<double>(settings_.geometry_factor));
-      end_fit(f.geometry != GeometryKind::kVolume ? CalibratorRefusal::kGeometry
-                                                  : CalibratorRefusal::kFitFailed);
-      return;
-    }
     next_model();
     return;
   }
@@ -692,18 +690,6 @@ void Calibrator::record_model(FitStatus status) {
   f.loss_t[mi] = f.robust ? kCauchyTuning * f.sigma * f.scale : 0.0f;
   f.ok[mi] = c.soft_iron.allFinite() && c.hard_iron.allFinite() && f.b_sigma[mi].allFinite();
   f.status = status;
-  if (m == 0) {
-    // The geometry gate, with the offset fit's noise level.
-    SampleGeometry g;
-    g.samples = f.count;
-    for (int i = 0; i < 3; ++i) g.spread(i) = f.spread[static_cast<std::size_t>(i)];
-    f.geometry = classify_geometry(g, static_cast<double>(f.noise[0]),
-                                   static_cast<double>(settings_.geometry_factor));
-    if (f.geometry != GeometryKind::kVolume) {
-      end_fit(CalibratorRefusal::kGeometry);
-      return;
-    }
-  }
   next_model();
 }
 
@@ -728,9 +714,27 @@ void Calibrator::next_model() {
   start_model();
 }
 
-// The lowest BIC among the eligible models; then the comparison with the current calibration.
+// The geometry gate, then the lowest BIC among the eligible models, then the comparison with
+// the current calibration.
 void Calibrator::choose() {
   Fit& f = fit_;
+  {
+    // The noise level is the residual sigma of the best-fitting model (a sphere's residual on an
+    // ellipsoid is the shape error, not the noise); without any model, rounding alone decides.
+    float noise = std::numeric_limits<float>::infinity();
+    for (int m = 0; m < 3; ++m)
+      if (f.ok[static_cast<std::size_t>(m)])
+        noise = std::min(noise, f.noise[static_cast<std::size_t>(m)]);
+    SampleGeometry g;
+    g.samples = f.count;
+    for (int i = 0; i < 3; ++i) g.spread(i) = f.spread[static_cast<std::size_t>(i)];
+    f.geometry = classify_geometry(g, std::isfinite(noise) ? static_cast<double>(noise) : 0.0,
+                                   static_cast<double>(settings_.geometry_factor));
+    if (f.geometry != GeometryKind::kVolume) {
+      end_fit(CalibratorRefusal::kGeometry);
+      return;
+    }
+  }
   const float n = f.count;
   float best = std::numeric_limits<float>::infinity();
   int chosen = -1;
@@ -819,17 +823,33 @@ StepResult Calibrator::step() {
     case Fit::Phase::kSolve:
       solve_step();
       break;
+    case Fit::Phase::kStep:
+      damped_step();
+      break;
+    // A pass's slices scan the buffer; the slice after the last one ends the pass (its
+    // solve, histogram or comparison), so that no slice does both.
     case Fit::Phase::kGather:
-      if (run_pass_slice()) end_gather();
+      if (f.cursor < kSlots)
+        run_pass_slice();
+      else
+        end_gather();
       break;
     case Fit::Phase::kPass:
-      if (run_pass_slice()) end_pass();
+      if (f.cursor < kSlots)
+        run_pass_slice();
+      else
+        end_pass();
       break;
     case Fit::Phase::kHistogram:
-      if (run_pass_slice()) end_histogram();
+      if (f.cursor < kSlots)
+        run_pass_slice();
+      else
+        end_histogram();
       break;
     case Fit::Phase::kCompare:
-      if (run_pass_slice()) {
+      if (f.cursor < kSlots) {
+        run_pass_slice();
+      } else {
         // Better: it fits what the sensor reads now clearly better than the current one (on the
         // same buffer, with the same loss), or it is clearly better determined (its predicted
         // hard-iron sigma is lower: more samples, wider coverage).

@@ -2,6 +2,7 @@
 // public core header so that each of them, not only the sources, is held to the firmware contract.
 #include "magcal/core/alignment.hpp"
 #include "magcal/core/calibration.hpp"
+#include "magcal/core/calibrator.hpp"
 #include "magcal/core/circle_fit.hpp"
 #include "magcal/core/coverage.hpp"
 #include "magcal/core/crb.hpp"

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 
+#include "magcal/core/calibrator.hpp"
 #include "magcal/core/circle_fit.hpp"
 #include "magcal/core/crb.hpp"
 #include "magcal/core/ellipsoid_fit.hpp"
@@ -92,6 +93,27 @@ TEST(CoreNoMalloc, DoubleStreamingAndBatch) {
 }
 TEST(CoreNoMalloc, FloatStreamingAndBatch) {
   run_all<float>();
+}
+
+// The on-device calibrator (float): construction, samples, every slice of its fits (the
+// gather, Levenberg-Marquardt passes and solves of three models, the robust histogram, the
+// comparison), acceptance and the state blob, all with the heap trapped.
+TEST(CoreNoMalloc, OnDeviceCalibrator) {
+  const auto pts = ellipsoid_points<float>();
+  NoMalloc guard;
+  magcal::core::Calibrator c;
+  for (int round = 0; round < 4; ++round)
+    for (const auto& p : pts) {
+      c.add_sample(p);
+      c.step();
+    }
+  for (int i = 0; i < 100000 && c.busy(); ++i) c.step();
+  EXPECT_TRUE(c.has_calibration());
+  EXPECT_GE(c.quality().fits, 2u);
+  std::uint8_t blob[magcal::core::Calibrator::kStateBytes];
+  ASSERT_EQ(c.save(blob, sizeof blob), sizeof blob);
+  magcal::core::Calibrator d;
+  EXPECT_EQ(d.restore(blob, sizeof blob), magcal::core::Calibrator::RestoreStatus::kOk);
 }
 
 TEST(CoreNoMallocDeathTest, TheTrapWorks) {

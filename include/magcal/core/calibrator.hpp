@@ -215,7 +215,7 @@ class Calibrator {
  private:
   // The running fit's state: the pass over the buffer and the model being fitted.
   struct Fit {
-    enum class Phase : std::uint8_t { kIdle, kGather, kPass, kSolve, kHistogram, kCompare };
+    enum class Phase : std::uint8_t { kIdle, kGather, kPass, kSolve, kStep, kHistogram, kCompare };
     Phase phase = Phase::kIdle;
     std::uint8_t model = 0;   // 0 offset, 1 diagonal, 2 full
     std::uint8_t robust = 0;  // 1 while the Cauchy refinement runs
@@ -271,6 +271,7 @@ class Calibrator {
   void start_model();
   void end_pass();
   void solve_step();
+  void damped_step();
   void finish_model(FitStatus status);
   void end_histogram();
   void record_model(FitStatus status);
