@@ -2,52 +2,59 @@
 // learning, a fit that advances in bounded slices, and an acceptance rule.
 //
 // Firmware tier, float, fixed memory: no heap, no exceptions, no I/O, no clocks (the caller passes
-// time stamps or the sample period). One Calibrator is about 3.7 KB (sizeof; docs/embedded.md).
+// time stamps or the sample period). One Calibrator is 3,960 bytes on x86_64 and 3,976 on the
+// Cortex-M4F (sizeof), 2,800 of them the buffer (docs/embedded.md).
 //
 // The model is the library's (calibration.hpp): m_cal = W (m_raw - b), b subtracted, W symmetric
 // positive definite, |m_cal| = F on the fitted ellipsoid.
 //
 // Buffer. The sphere of directions is cut into the 100 equal-area cells of coverage.hpp; each
-// cell keeps kSlotsPerCell raw samples. A sample's direction is that of m_raw - b, with b the
-// current calibration's offset (before the first calibration: the middle of the per-axis minimum
-// and maximum seen). A new sample goes into an empty slot of its cell; when the cell is full it
-// replaces the older slot when that one is older than refresh_ms, and otherwise the slot nearer to
-// it (so that the cell's samples stay apart, and stale ones are renewed). The buffer therefore
-// stays spread over the directions the device has visited and fresh where it is visited again.
+// cell keeps kSlotsPerCell raw float samples with a 15-bit time stamp. A sample's direction is that
+// of m_raw - b, with b the current calibration's offset (before the first calibration, and while
+// relearning: the middle of the per-axis minimum and maximum seen). A new sample goes into an
+// empty slot of its cell; when the cell is full it replaces the older slot when that one is older
+// than refresh_ms, and otherwise the slot nearer to it (so that the cell's samples stay apart and
+// stale ones are renewed). The buffer therefore stays spread over the directions the device has
+// visited and fresh where it is visited again.
 //
-// Fit. Every fit_interval stored samples a fit starts; step() advances it by one slice of at most
-// samples_per_slice residual evaluations (or one small solve), so that a 100 Hz loop that calls
-// step() once per sample never stalls. While a fit runs the buffer is frozen (samples are checked
-// against the current calibration and counted, but not stored). The fit:
+// Fit. Every fit_interval stored samples a fit starts; step() advances it by one slice: at most
+// samples_per_slice residual evaluations (a pass over the buffer is several slices), or one 9 x 9
+// factorisation with its solves, or the bookkeeping at the end of a pass. A 100 Hz loop that calls
+// step() once per sample therefore never stalls. While a fit runs the buffer is frozen (samples
+// are checked against the current calibration and counted, but not stored). The fit:
 //   1. one pass: the samples' mean, RMS radius and scatter (normalisation and geometry);
 //   2. the offset model (W = s I) by Levenberg-Marquardt on the geometric residual (ml_fit.hpp's
-//      cost and parametrisation, in float), from b = the buffer's mean;
-//   3. the geometry gate (geometry.hpp, classify_geometry with the offset fit's noise): identical,
-//      collinear or planar buffers are refused (no calibration from them);
-//   4. the diagonal model from the offset solution, the full model from the diagonal one;
-//   5. the robust loss as the desktop's `auto`: after each least-squares solution, when more than
+//      cost and parametrisation, in float), from b = the buffer's mean; then the diagonal model
+//      from the offset solution, the full model from the diagonal one;
+//   3. the robust loss as the desktop's `auto`: after each least-squares solution, when more than
 //      auto_outlier_fraction of the samples lie beyond 5 robust sigma, a Cauchy refinement at
-//      t = 2.3849 sigma (sigma = 1.4826 median |r|, by a histogram pass);
-//   6. the model with the lowest BIC = N ln(2 cost / N) + k ln N (model_selection.hpp), among
+//      t = 2.3849 sigma (sigma = 1.4826 median |r|, by two histogram passes);
+//   4. the geometry gate (geometry.hpp, classify_geometry, with the noise of the best-fitting
+//      model): identical, collinear or planar buffers are refused (no calibration from them);
+//   5. the model with the lowest BIC = N ln(2 cost / N) + k ln N (model_selection.hpp), among
 //      those whose predicted hard-iron 1-sigma is within max_hard_iron_sigma_of_field of F.
 //
-// Acceptance. The candidate replaces the current calibration when there is none, or when its
-// robust cost on the buffer is lower than the current calibration's on the same buffer by more
-// than accept_margin (relative): a better fit, or a current calibration that no longer fits what
-// the sensor reads. The result of every fit is reported (CalibratorQuality::last_*).
+// Acceptance. The candidate replaces the current calibration when there is none, when its robust
+// cost on the buffer is lower than the current calibration's on the same buffer (same loss) by
+// more than accept_margin (the current one no longer fits what the sensor reads), or when its
+// predicted hard-iron sigma is lower than the current one's by more than accept_margin (it is
+// better determined: more samples, wider coverage). Otherwise the current one is kept (kKept).
 //
 // Disturbance. disturbed() is true while the smoothed relative field error
 // e = EMA of | |m_cal| / F_expected - 1 | exceeds disturbance_tolerance (F_expected =
-// settings.field_strength, or the current calibration's F). While disturbed, samples are not
-// stored (they would pull the buffer towards the disturbance). When the flag has stayed up for
-// relearn_after samples, the current calibration is taken to no longer fit the sensor (a magnet
-// fixed to the board, a re-mount): the buffer starts afresh (its old samples are dropped; the
-// current calibration is kept and used until a new one is accepted) and samples are stored again.
+// settings.field_strength, or the current calibration's F). While disturbed, samples in the cells
+// the current calibration was fitted on are not stored (a passing magnet must not pull the
+// buffer); samples in other cells are (there the calibration is an extrapolation, and they extend
+// the coverage). When relearn_after consecutive samples in those cells were disturbed, the
+// current calibration is taken to no longer fit the sensor (a magnet fixed to the board, a
+// re-mount): the buffer starts afresh (its old samples are dropped by the next step(); the current
+// calibration is kept and used until a new one is accepted) and samples are stored again.
 //
-// State. save() writes the current calibration, its quality and the disturbance reference as a
-// versioned little-endian blob of kStateBytes bytes ending with a CRC-32; restore() refuses a
-// blob with a wrong magic, version, size or CRC. The sample buffer is not saved (it refills in
-// seconds of motion, and a flash page is small).
+// State. save() writes the current calibration, its quality and its counters as a versioned
+// little-endian blob of kStateBytes bytes ending with a CRC-32; restore() refuses a blob with a
+// wrong magic, version, size or CRC, or with values that are not a calibration (not finite, W not
+// symmetric positive definite), and then changes nothing. The sample buffer is not saved (it
+// refills in seconds of motion, and a flash page or an EEPROM is small).
 #pragma once
 
 #include <array>
