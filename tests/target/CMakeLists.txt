@@ -57,3 +57,12 @@ endforeach()
 magcal_target_program(calibrator_on_target calibrator_on_target.cpp)
 target_link_libraries(calibrator_on_target PRIVATE magcal::core)
 target_link_options(calibrator_on_target PRIVATE -u _printf_float)
+
+# The C API's C99 test program (tests/capi/test_capi.c, also run on the host as capi_c99_program),
+# compiled as strictly as there; its printf goes to semihosting through startup.c's _write.
+magcal_target_program(test_capi_c ${MAGCAL_SOURCE_DIR}/tests/capi/test_capi.c)
+set_target_properties(test_capi_c PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                                             LINKER_LANGUAGE CXX)
+target_compile_options(test_capi_c PRIVATE -std=c99 -Wall -Wextra -Werror -pedantic)
+target_link_libraries(test_capi_c PRIVATE magcal::capi m)
+target_link_options(test_capi_c PRIVATE -u _printf_float)

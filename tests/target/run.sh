@@ -52,6 +52,8 @@ run_on_qemu core_on_target
 "$host_reference" core "$work/core_on_target.out"
 run_on_qemu calibrator_on_target
 "$host_reference" calibrator "$work/calibrator_on_target.out"
+run_on_qemu test_capi_c  # the C API's C99 program: its exit status is its verdict
+cat "$work/test_capi_c.out"
 
 echo "target: sizes (arm-none-eabi-size, bytes; RAM = data + bss, without the stack)"
 (cd "$work/build" && arm-none-eabi-size ./*.elf)

@@ -86,6 +86,21 @@ void target_write(const char* text) {
   (void)semihost(0x04u /* SYS_WRITE0 */, text);
 }
 
+/* newlib's write system call for standard output and error (printf from a program such as
+ * tests/capi/test_capi.c): SYS_WRITE0 of NUL-terminated pieces. Other descriptors: an error. */
+int _write(int fd, const char* data, int length);
+int _write(int fd, const char* data, int length) {
+  if (fd != 1 && fd != 2) return -1;
+  char piece[65];
+  for (int at = 0; at < length;) {
+    int n = 0;
+    while (n < 64 && at < length) piece[n++] = data[at++];
+    piece[n] = '\0';
+    target_write(piece);
+  }
+  return length;
+}
+
 void target_printf(const char* format, ...) {
   char line[256];
   va_list args;
