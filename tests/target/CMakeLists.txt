@@ -14,6 +14,7 @@ set(MAGCAL_BUILD_TESTS OFF)
 set(MAGCAL_BUILD_EXAMPLES OFF)
 set(MAGCAL_BUILD_BENCH OFF)
 set(MAGCAL_INSTALL OFF)
+set(MAGCAL_WERROR ON)  # the core compiles for the target without a warning
 add_subdirectory(${MAGCAL_SOURCE_DIR} magcal EXCLUDE_FROM_ALL)
 
 # The machine: vector table, reset handler, semihosting, counter, stack painting.
