@@ -138,13 +138,11 @@ if(MAGCAL_BUILD_IO)
   magcal_add_test(test_quality core/test_quality.cpp)
   target_link_libraries(test_quality PRIVATE magcal::io magcal::core)
 
-  magcal_add_test(test_recordings core/test_recordings.cpp)
-  target_link_libraries(test_recordings PRIVATE magcal::io magcal::core)
-
-  # The on-device calibrator against the simulator's truths, the desktop ml fit and the bundled
-  # QMC5883L recording (docs/embedded.md, "The on-device calibrator").
-  magcal_add_test(test_calibrator core/test_calibrator.cpp)
-  target_link_libraries(test_calibrator PRIVATE magcal::pipeline magcal::io magcal::core)
+  # The real recordings, and the on-device calibrator (core/test_calibrator.cpp) against the
+  # simulator's truths, the desktop ml fit and the bundled QMC5883L recording (docs/embedded.md,
+  # "The on-device calibrator"); one executable for both.
+  magcal_add_test(test_recordings core/test_recordings.cpp core/test_calibrator.cpp)
+  target_link_libraries(test_recordings PRIVATE magcal::pipeline magcal::io magcal::core)
 
   # The fuzz targets (fuzz/) without libFuzzer, over their seeds and regression inputs: a crash
   # the fuzzer once found stays fixed, in the normal and in the sanitizer build.

@@ -2,8 +2,8 @@
 // learning, a fit that advances in bounded slices, and an acceptance rule.
 //
 // Firmware tier, float, fixed memory: no heap, no exceptions, no I/O, no clocks (the caller passes
-// time stamps or the sample period). One Calibrator is 3,960 bytes on x86_64 and 3,976 on the
-// Cortex-M4F (sizeof), 2,800 of them the buffer (docs/embedded.md).
+// time stamps or the sample period). One Calibrator is 3,976 bytes (sizeof) on x86_64 and on the
+// Cortex-M4F, 2,800 of them the buffer (docs/embedded.md).
 //
 // The model is the library's (calibration.hpp): m_cal = W (m_raw - b), b subtracted, W symmetric
 // positive definite, |m_cal| = F on the fitted ellipsoid.
