@@ -148,7 +148,8 @@ def test_calibration_json_round_trip_and_apply(cli, tmp_path):
 def test_heading_equals_cli(cli, tmp_path):
     cal_path = tmp_path / "cal.json"
     run_cli(cli, "fit", BROAD01, "-q", "--accept-poor", "-o", cal_path)
-    _, out, _ = run_cli(cli, "heading", "-c", cal_path, BROAD01, "--declination", "4.5")
+    _, out, _ = run_cli(cli, "heading", "-c", cal_path, BROAD01, "--declination", "4.5",
+                        "--filter", "none")  # the per-sample compass, as magcal.heading
     lines = out.splitlines()
     assert lines[0] == "heading_deg,pitch_deg,roll_deg,dip_deg,true_heading_deg,reliable"
     rows = np.loadtxt(lines[1:], delimiter=",")
