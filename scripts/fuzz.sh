@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan + UBSan) in build-fuzz/ and runs each for SECONDS
-# (default 60), one after the other. Fails on the first crash, hang, leak or property violation;
-# the input that caused it is left in build-fuzz/artifacts/ (add it to fuzz/regressions/TARGET/).
+# (default 60), two at a time (MAGCAL_FUZZ_PARALLEL=N for another count). Fails when any fuzzer
+# found a crash, hang, leak or property violation; the input that caused it is left in
+# build-fuzz/artifacts/ (add it to fuzz/regressions/TARGET/).
 #
 #   ./scripts/fuzz.sh [SECONDS]
 #
@@ -32,30 +33,53 @@ seeds_fuzz_dataflash_reader=(fuzz/seeds/fuzz_dataflash_reader fuzz/regressions/f
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 mkdir -p build-fuzz/artifacts
-for target in fuzz_sample_reader fuzz_calibration_json fuzz_serial_capture fuzz_ulog_reader \
-  fuzz_dataflash_reader; do
-  corpus=build-fuzz/corpus/$target
-  seeds=build-fuzz/seeds/$target
+# fuzz_one TARGET: prepares TARGET's seeds, runs it for SECONDS, prints its summary; its exit
+# status is the fuzzer's.
+fuzz_one() {
+  local target=$1 corpus=build-fuzz/corpus/$1 seeds=build-fuzz/seeds/$1 status=0
   rm -rf "$seeds"
   mkdir -p "$corpus" "$seeds"
-  declare -n dirs=seeds_$target
+  local -n dirs=seeds_$target
   for d in "${dirs[@]}"; do
     if [ -d "$d" ]; then find "$d" -type f ! -name '*.md' ! -name '*.tsv' -exec cp {} "$seeds"/ \;; fi
   done
   if [ "$target" = fuzz_calibration_json ]; then cp tests/bad_input/*.json "$seeds"/; fi
-  echo "== $target: ${seconds} s, $(ls "$seeds" | wc -l) seeds, $(ls "$corpus" | wc -l) in the corpus"
-  set +e
   ./build-fuzz/fuzz/$target -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
     -max_len=65536 -print_final_stats=1 -artifact_prefix=build-fuzz/artifacts/$target- \
-    "$corpus" "$seeds" > "build-fuzz/$target.log" 2>&1
-  status=$?
-  set -e
-  grep -E '^#[0-9]+[[:space:]]+(INITED|DONE)|^stat::(number_of_executed_units|average_exec_per_sec|peak_rss_mb)' \
-    "build-fuzz/$target.log" || true
-  if [ "$status" -ne 0 ]; then
-    echo "fuzz: $target failed (exit $status); see build-fuzz/$target.log and build-fuzz/artifacts/"
-    tail -n 40 "build-fuzz/$target.log"
-    exit 1
+    "$corpus" "$seeds" > "build-fuzz/$target.log" 2>&1 || status=$?
+  {
+    echo "== $target: ${seconds} s, $(ls "$seeds" | wc -l) seeds, $(ls "$corpus" | wc -l) in the corpus"
+    grep -E '^#[0-9]+[[:space:]]+(INITED|DONE)|^stat::(number_of_executed_units|average_exec_per_sec|peak_rss_mb)' \
+      "build-fuzz/$target.log" || true
+    if [ "$status" -ne 0 ]; then
+      echo "fuzz: $target failed (exit $status); see build-fuzz/$target.log and build-fuzz/artifacts/"
+      tail -n 40 "build-fuzz/$target.log"
+    fi
+  } > "build-fuzz/$target.summary"
+  return "$status"
+}
+
+# Two fuzzers at a time (one per core of the CI machine): each still gets SECONDS of its own.
+targets=(fuzz_sample_reader fuzz_calibration_json fuzz_serial_capture fuzz_ulog_reader
+         fuzz_dataflash_reader)
+parallel=${MAGCAL_FUZZ_PARALLEL:-2}
+failed=0
+running=0
+for target in "${targets[@]}"; do
+  if ((running >= parallel)); then
+    wait -n || failed=1
+    running=$((running - 1))
   fi
+  fuzz_one "$target" &
+  running=$((running + 1))
 done
+while ((running > 0)); do
+  wait -n || failed=1
+  running=$((running - 1))
+done
+for target in "${targets[@]}"; do cat "build-fuzz/$target.summary"; done
+if ((failed)); then
+  echo "fuzz: a fuzzer failed (its summary above)"
+  exit 1
+fi
 echo "fuzz: no failures"

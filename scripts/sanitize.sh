@@ -6,7 +6,9 @@
 # Not run here: find_package_consumer (it installs this build and links a consumer without the
 # sanitizer runtime; the normal suite runs it) and add_subdirectory_consumer (it builds the core
 # twice in a project of its own, without the sanitizer flags: it would only repeat the normal
-# suite's run; .ci/run runs both in scripts/test_slow.sh). Everything else runs, the slow
+# suite's run; .ci/run runs both in scripts/test_slow.sh), and target_qemu (it cross-compiles
+# the core for the Cortex-M4F and runs it under QEMU: nothing of it is sanitized; test_slow.sh
+# runs it). Everything else runs, the slow
 # test_core_no_malloc included: EIGEN_RUNTIME_NO_MALLOC traps inside Eigen's own allocator, before
 # ASan's malloc.
 #
@@ -26,4 +28,4 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 cmake --build build-asan -j2
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-./scripts/run_ctest.sh build-asan -j2 --timeout 1200 -E "^add_subdirectory_consumer$"
+./scripts/run_ctest.sh build-asan -j2 --timeout 1200 -E "^(add_subdirectory_consumer|target_qemu)$"
