@@ -6,7 +6,7 @@
 # (0, 0, -g) when level. Names and defaults are those of the magcal CLI's options.
 import datetime
 import os
-from typing import Any, Optional, Sequence, Tuple, TypedDict, Union
+from typing import Any, List, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -95,16 +95,21 @@ def fit(
     name: str = "<array>",  # input.file in the record
     columns: Sequence[str] = ("x", "y", "z"),  # input.columns in the record
     first_row: int = 1,  # 1-based row of samples[0], for the outlier row ranges
+    units: Optional[str] = None,  # the record's "units" (read()'s: gauss, mG, uT), or omitted
+    frame: Optional[str] = None,  # the record's "frame" (read()'s: sensor, ardupilot-body, ...)
 ) -> FitResult: ...
 
 class ReadResult(TypedDict):
     mag: npt.NDArray[np.float64]  # (N, 3), the file's units, after axes
     accel: Optional[npt.NDArray[np.float64]]  # (N, 3) or None
-    lines: npt.NDArray[np.uint64]  # 1-based line of each row
+    lines: npt.NDArray[np.uint64]  # 1-based line of each row (a log's: the sample number)
     columns: Tuple[str, str, str]
     accel_columns: Optional[Tuple[str, str, str]]
-    format: str  # "csv"
-    units: Optional[str]  # None: the file does not say
+    format: str  # "csv", "ulog", "dataflash" or "serial" (detected by content)
+    units: Optional[str]  # "gauss" (ULog), "mG" (DataFlash), "uT" (captures); None: not said
+    frame: Optional[str]  # "sensor", "px4-body", "ardupilot-body"; None: not said
+    source: Optional[str]  # a log's series, e.g. "sensor_mag[0]", "MAG[0]"; None for text
+    warnings: List[str]  # a log reader's warnings (corrected data, a truncated log)
     bad_rows_skipped: int
 
 def read(

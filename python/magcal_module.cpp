@@ -23,6 +23,7 @@
 #include "magcal/io/axis_remap.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/input_error.hpp"
+#include "magcal/io/read_input.hpp"
 #include "magcal/io/sample_reader.hpp"
 #include "magcal/io/simulate.hpp"
 #include "magcal/pipeline/calibrate.hpp"
@@ -174,7 +175,8 @@ PyFitResult fit(const py::object& samples, const std::string& method, const std:
                 const std::string& sensor, std::optional<double> dip, int max_iterations,
                 double tolerance, double forgetting_factor, bool fix_radius, unsigned tasks,
                 const std::string& name, const std::array<std::string, 3>& columns,
-                std::size_t first_row) {
+                std::size_t first_row, const std::optional<std::string>& units,
+                const std::optional<std::string>& frame) {
   namespace pl = magcal::pipeline;
   pl::CalibrateOptions o;
   const auto m = pl::parse_method(method);
@@ -212,6 +214,9 @@ PyFitResult fit(const py::object& samples, const std::string& method, const std:
   if (!out.accepted()) raise_refused(out.refusal);
   PyFitResult r;
   r.calibration.record = pl::make_record(out, pl::InputDescription{name, columns, {}, o.sensor});
+  // Recorded as 'magcal fit' records a log's (read()'s "units" and "frame"): known, or omitted.
+  if (units) r.calibration.record.units = *units;
+  if (frame) r.calibration.record.frame = *frame;
   r.verdict = pl::to_string(out.verdict.rating);
   r.reasons = out.verdict.reasons;
   r.warning = out.warning;
@@ -235,11 +240,16 @@ py::dict read_file(const std::string& path, const std::string& columns, const st
   Samples mag, accel;
   std::vector<std::size_t> lines;
   magcal::io::ReaderInfo info;
+  magcal::io::InputFormat format = magcal::io::InputFormat::kDelimitedText;
+  std::optional<magcal::io::LogSamples> log;
   {
     py::gil_scoped_release release;
-    magcal::io::SampleReader reader(path, ro);
+    // The one dispatch every front end reads through: delimited text, ULog, DataFlash, captures.
+    magcal::io::InputReader reader(path, ro);
     reader.read_all(&mag, &accel, &lines);
     info = reader.info();
+    format = reader.format();
+    if (reader.log() != nullptr) log = *reader.log();
   }
   py::dict d;
   d["mag"] = to_array(mag);
@@ -252,8 +262,14 @@ py::dict read_file(const std::string& path, const std::string& columns, const st
           ? py::object(py::make_tuple(info.accel_column_names[0], info.accel_column_names[1],
                                       info.accel_column_names[2]))
           : py::object(py::none());
-  d["format"] = "csv";
-  d["units"] = py::none();  // delimited text does not say; the log readers will
+  const auto opt = [](const std::optional<std::string>& v) {
+    return v ? py::object(py::str(*v)) : py::object(py::none());
+  };
+  d["format"] = magcal::io::to_string(format);
+  d["units"] = log ? opt(log->mag_units) : py::object(py::none());  // text does not say
+  d["frame"] = log ? opt(log->mag_frame) : py::object(py::none());
+  d["source"] = log ? py::object(py::str(log->mag.source)) : py::object(py::none());
+  d["warnings"] = log ? log->warnings : std::vector<std::string>{};
   d["bad_rows_skipped"] = info.bad_rows_skipped;
   return d;
 }
@@ -592,17 +608,24 @@ PYBIND11_MODULE(magcal, m) {
         py::arg("tolerance") = 0.0, py::arg("forgetting_factor") = 1.0,
         py::arg("fix_radius") = false, py::arg("tasks") = 0u, py::arg("name") = "<array>",
         py::arg("columns") = std::array<std::string, 3>{"x", "y", "z"}, py::arg("first_row") = 1,
+        py::arg("units") = py::none(), py::arg("frame") = py::none(),
         "Fits a calibration to an (N, 3) array of raw samples (any float dtype or order; input\n"
         "units) through magcal's pipeline, as 'magcal fit' does: fit, gate, quality, verdict.\n"
         "Returns a FitResult; raises Refused (with .kind and .reason) when the samples cannot\n"
         "support it, ValueError for a bad array (naming the row) or bad options. tasks: the\n"
         "chunks each ml pass is split into (0 = one per hardware thread, the CLI's count).\n"
-        "dip: degrees, for the predicted heading error (default 60). The GIL is released.");
+        "dip: degrees, for the predicted heading error (default 60). units, frame: recorded in\n"
+        "the calibration (\"units\", \"frame\") as 'magcal fit' records a log's: pass read()'s.\n"
+        "The GIL is released.");
   m.def("read", &read_file, py::arg("path"), py::kw_only(), py::arg("columns") = "",
         py::arg("axes") = "", py::arg("accel_columns") = "", py::arg("skip_bad_rows") = false,
-        "Reads a sample file as 'magcal fit' does: dict with mag (N, 3), accel (N, 3) or None,\n"
-        "lines (1-based), columns and accel_columns (the header names found), format, units\n"
-        "(None when the file does not say). Raises InputError naming file and line.");
+        "Reads a sample file as 'magcal fit' does, any format it reads (delimited text, PX4\n"
+        "ULog, ArduPilot DataFlash, Raw:/Uni: captures, detected by content): dict with mag\n"
+        "(N, 3), accel (N, 3) or None, lines (1-based; a log's sample number), columns and\n"
+        "accel_columns (the header names found), format (csv, ulog, dataflash, serial), units\n"
+        "and frame (None when the file does not say: gauss, mG, uT; sensor, ardupilot-body),\n"
+        "source (a log's series, e.g. MAG[0]; None for text), warnings (a log reader's).\n"
+        "Raises InputError naming file and line or byte offset.");
   m.def("heading", &heading, py::arg("mag"), py::arg("accel"), py::arg("calibration"),
         py::arg("declination") = py::none(), py::arg("frame") = "ned", py::kw_only(),
         py::arg("mag_axes") = "", py::arg("accel_axes") = "", py::arg("tilt") = "standard",

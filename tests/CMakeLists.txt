@@ -228,7 +228,7 @@ if(MAGCAL_BUILD_CLI)
   add_dependencies(test_ahrs_broad magcal)
 
   magcal_add_test(test_cli cli/test_cli.cpp cli/test_output_columns.cpp cli/test_export_cli.cpp
-                  cli/test_dataflash_cli.cpp)
+                  cli/test_dataflash_cli.cpp cli/test_log_units_cli.cpp)
   target_compile_definitions(test_cli PRIVATE MAGCAL_EXE="$<TARGET_FILE:magcal>"
                                                MAGCAL_PROJECT_VERSION="${PROJECT_VERSION}")
   # support/poses.hpp; magcal::core for support/dataflash_writer.hpp (the calibration type)

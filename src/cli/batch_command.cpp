@@ -19,10 +19,11 @@
 #include "fit_flags.hpp"
 #include "input_hints.hpp"
 #include "input_options.hpp"
+#include "load_samples.hpp"
 #include "magcal/io/atomic_file.hpp"
 #include "magcal/io/calibration_json.hpp"
 #include "magcal/io/input_error.hpp"
-#include "magcal/io/sample_reader.hpp"
+#include "magcal/io/read_input.hpp"
 #include "magcal/pipeline/calibrate.hpp"
 #include "magcal/pipeline/record.hpp"
 #include "shared_options.hpp"
@@ -61,7 +62,8 @@ FileResult fit_one(const BatchArgs& a, const io::ReaderOptions& ro,
   r.file = file;
   r.output = output_for(a.output_dir, file);
   try {
-    io::SampleReader reader(file, ro);
+    io::InputReader reader(file, ro);  // any format the dispatch reads (docs/formats.md)
+    print_input_warnings("batch", reader, /*quiet=*/true);  // a log's warnings, not its note
     std::vector<Eigen::Vector3d> samples;
     reader.read_all(&samples, nullptr, nullptr, 1);  // the files are the parallel unit
     const pipeline::Outcome out = pipeline::calibrate(samples, o);
@@ -75,6 +77,7 @@ FileResult fit_one(const BatchArgs& a, const io::ReaderOptions& ro,
     }
     const pipeline::InputDescription desc{file, reader.info().mag_column_names, ro.axes, o.sensor};
     r.record = pipeline::make_record(out, desc);
+    record_log_units(reader, &*r.record);
     r.verdict = pipeline::to_string(out.verdict.rating);
     const bool poor = out.verdict.rating == pipeline::Verdict::Rating::kPoor;
     if (poor) r.reason = out.verdict.reasons[out.verdict.worst()];

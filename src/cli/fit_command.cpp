@@ -175,6 +175,27 @@ void print_quality(const pipeline::Outcome& out) {
                reason_message(out.verdict, i, Command::kFit, out.run.method));
 }
 
+// The samples as read, with where they came from.
+struct FitInput {
+  std::vector<Eigen::Vector3d> samples, accel;  // accel only with --align
+  io::ReaderInfo info;
+  std::array<std::string, 3> columns;
+  RowRange range;
+  std::optional<pipeline::MethodRun> streamed;  // minmax / ellipsoid-rls, fed every row
+  std::vector<std::size_t> kept_rows;           // rows of a --max-samples selection (else empty)
+  /// The units and frame the input's format fixes (io::LogSamples::mag_units, mag_frame: a
+  /// ULog, a DataFlash log, a serial capture); unset for delimited text, which says neither.
+  std::optional<std::string> mag_units, mag_frame;
+};
+
+// The unit and frame the input's format fixes, from its reader (nothing for delimited text).
+void take_log_units(const io::InputReader& reader, FitInput* in) {
+  if (const io::LogSamples* log = reader.log()) {
+    in->mag_units = log->mag_units;
+    in->mag_frame = log->mag_frame;
+  }
+}
+
 // --sensor accel: the accelerometer triad, found by header name or --accel-columns; in a file
 // that has only the accelerometer, --columns names it. --axes applies to it.
 std::vector<Eigen::Vector3d> read_accelerometer(const FitArgs& a, io::ReaderOptions ro,
@@ -208,8 +229,8 @@ std::vector<Eigen::Vector3d> read_accelerometer(const FitArgs& a, io::ReaderOpti
 }
 
 // --align: the magnetometer and, row for row, the accelerometer (both must be in the file).
-std::vector<Eigen::Vector3d> read_both(const FitArgs& a, io::ReaderOptions ro,
-                                       std::vector<Eigen::Vector3d>* accel, io::ReaderInfo* info) {
+std::vector<Eigen::Vector3d> read_both(const FitArgs& a, io::ReaderOptions ro, FitInput* in) {
+  std::vector<Eigen::Vector3d>* accel = &in->accel;
   ro.accel_columns = a.accel_columns;
   io::InputReader reader(a.in.file, ro);
   print_input_warnings("fit", reader, a.quiet);
@@ -223,7 +244,8 @@ std::vector<Eigen::Vector3d> read_both(const FitArgs& a, io::ReaderOptions ro,
     mag.push_back(row.mag);
     accel->push_back(row.accel);
   }
-  *info = reader.info();
+  in->info = reader.info();
+  take_log_units(reader, in);
   return mag;
 }
 
@@ -278,12 +300,19 @@ struct Prepared {
   pipeline::FitOptions fit;
   std::optional<double> model_field;  ///< the model's F, in --units
   std::optional<double> model_dip;    ///< its inclination, degrees
+  /// The units the model's field is given in: --units, else the unit the input's format fixes
+  /// (a ULog's gauss, a DataFlash log's mG, a capture's uT), else uT.
+  std::string model_units = "uT";
 };
 
-// The units the geomagnetic model's field is given in: --units, else uT (the field strength's
-// units then, not the input's: W is scaled to it).
+// The units the geomagnetic model's field is given in: --units, else the unit the input's format
+// fixes (detected from its first bytes, before it is read: the samples are then in it), else uT
+// (the field strength's units then, not the input's: W is scaled to it).
 std::string model_units(const FitArgs& a) {
-  return a.units.empty() ? "uT" : a.units;
+  if (!a.units.empty()) return a.units;
+  if (a.sensor == "mag")
+    if (const auto u = format_units(io::detect_file_format(a.in.file))) return *u;
+  return "uT";
 }
 
 // Warnings for options given that the method or the other options leave unused.
@@ -337,15 +366,16 @@ int prepare(FitArgs& a, Prepared* p) {
             "without the sensor's scale; pass --counts-per-gauss N (its datasheet's "
             "sensitivity), give the units the samples are in (nT, uT, mT, T, gauss, mG), or -F F "
             "instead of --location");
+      p->model_units = model_units(a);
       const core::FieldResult f =
           local_field("fit", parse_location(a.location), a.date, a.geomag_model);
       p->model_field = a.units == "counts" ? f.value.f_nt * 1e-5 * *a.counts_per_gauss
-                                           : f.value.f_nt * per_nt.at(model_units(a));
+                                           : f.value.f_nt * per_nt.at(p->model_units);
       p->model_dip = f.value.inclination_deg;
       a.fit.field_strength = *p->model_field;
       if (!a.quiet)
         fmt::print(stderr, "magcal fit: field strength {:.6g} {} from {} at {} on {}\n",
-                   *p->model_field, model_units(a), a.geomag_model, a.location, a.date);
+                   *p->model_field, p->model_units, a.geomag_model, a.location, a.date);
     }
   } catch (const std::invalid_argument& e) {
     return usage(e.what());
@@ -366,19 +396,6 @@ int prepare(FitArgs& a, Prepared* p) {
   return -1;
 }
 
-// The samples as read, with where they came from.
-struct FitInput {
-  std::vector<Eigen::Vector3d> samples, accel;  // accel only with --align
-  io::ReaderInfo info;
-  std::array<std::string, 3> columns;
-  RowRange range;
-  std::optional<pipeline::MethodRun> streamed;  // minmax / ellipsoid-rls, fed every row
-  std::vector<std::size_t> kept_rows;           // rows of a --max-samples selection (else empty)
-  /// The units and frame the input's format fixes (io::LogSamples::mag_units, mag_frame: a
-  /// ULog, a DataFlash log, a serial capture); unset for delimited text, which says neither.
-  std::optional<std::string> mag_units, mag_frame;
-};
-
 // Streamed: the rows of --rows only, at most --max-samples of them kept (a coverage-balanced
 // selection beyond that), the streaming methods updated on every row.
 void read_streamed(const FitArgs& a, const Prepared& p, FitInput* in) {
@@ -397,6 +414,7 @@ void read_streamed(const FitArgs& a, const Prepared& p, FitInput* in) {
   }
   in->info = reader.info();
   in->columns = in->info.mag_column_names;
+  take_log_units(reader, in);
   check_rows(a.rows, in->range, rows_read);
   if (set.thinned()) {
     in->kept_rows = set.rows();
@@ -419,7 +437,7 @@ void read_input(const FitArgs& a, const Prepared& p, FitInput* in) {
     in->samples = read_accelerometer(a, p.reader, &in->info, &in->columns);
     select_rows(a.rows, in->range, &in->samples, &in->accel);
   } else if (a.align) {
-    in->samples = read_both(a, p.reader, &in->accel, &in->info);
+    in->samples = read_both(a, p.reader, in);
     in->columns = in->info.mag_column_names;
     select_rows(a.rows, in->range, &in->samples, &in->accel);
   } else if (a.max_samples == 0 && a.rows.empty()) {
@@ -428,6 +446,7 @@ void read_input(const FitArgs& a, const Prepared& p, FitInput* in) {
     print_input_warnings("fit", reader, a.quiet);
     reader.read_all(&in->samples);
     in->info = reader.info();
+    take_log_units(reader, in);
     in->columns = in->info.mag_column_names;
   } else {
     read_streamed(a, p, in);
@@ -477,7 +496,7 @@ void print_fit_notes(const FitArgs& a, const Prepared& p, const pipeline::Outcom
                "magcal fit: warning: the data's field strength {:.4g} differs from the model's "
                "{:.4g} {} by {:.0f} %: a magnetically disturbed site, the wrong --units, or a "
                "sensor scale error\n",
-               run.fitted_field_strength, *p.model_field, model_units(a), 100.0 * (ratio - 1.0));
+               run.fitted_field_strength, *p.model_field, p.model_units, 100.0 * (ratio - 1.0));
   else if (!(ratio > 0.5 && ratio < 2.0) && !a.units.empty())
     fmt::print(stderr,
                "magcal fit: warning: the data's field strength {:.4g} is {:.3g} times the "
@@ -488,7 +507,7 @@ void print_fit_notes(const FitArgs& a, const Prepared& p, const pipeline::Outcom
     fmt::print(stderr,
                "magcal fit: note: the input is not in {0} (field {1:.4g} against {2:.4g}); W is "
                "scaled so that the output is in {0}, |m_cal| = {2:.4g}\n",
-               model_units(a), run.fitted_field_strength, *p.model_field);
+               p.model_units, run.fitted_field_strength, *p.model_field);
 }
 
 // Writes --report and -o; returns an exit code, or -1 to go on.
@@ -523,6 +542,23 @@ pipeline::CalibrateOptions calibrate_options(const FitArgs& a, const Prepared& p
   return o;
 }
 
+// The input's units and frame, recorded in the calibration only when known: --units given, or
+// fixed by the input's format (--units wins, with a warning when they differ).
+// `warn`: say so when they differ (once per run: --compare records every method).
+void record_units(const FitArgs& a, const FitInput& in, io::CalibrationRecord* rec,
+                  bool warn = true) {
+  if (in.mag_frame) rec->frame = *in.mag_frame;
+  if (warn && in.mag_units && !a.units.empty() && *in.mag_units != a.units)
+    fmt::print(stderr,
+               "magcal fit: warning: {}: the input's format gives its samples in {}, and --units "
+               "says {}; recording {} (drop --units to record the format's)\n",
+               a.in.display_name(), *in.mag_units, a.units, a.units);
+  if (a.units.empty() && in.mag_units) rec->units = *in.mag_units;
+  if (a.units.empty()) return;
+  rec->units = a.units;
+  rec->counts_per_gauss = a.counts_per_gauss;
+}
+
 // --compare: every method through the whole pipeline (gate and verdict included), as a table or
 // with --json as {"format": "magcal-compare", "methods": [...]}: each method's calibration record,
 // or its refusal. Exit code: 0 when a method is accepted and not poor, 6 when the best is poor, 4
@@ -533,7 +569,8 @@ int run_compare(const FitArgs& a, const Prepared& p, const FitInput& in) {
   if (!a.json)
     fmt::print("{:<14} {:<9} {:>34} {:>11} {:>9} {:>9} {:>5}  {:<16} {}\n", "method", "model",
                "hard iron b", "F", "rms %", "std %", "iter", "status", "verdict");
-  int best = 3;  // 0 good, 1 acceptable, 2 poor, 3 refused
+  int best = 3;         // 0 good, 1 acceptable, 2 poor, 3 refused
+  bool warned = false;  // about --units against the format's, once
   for (const auto method : pipeline::kAllMethods) {
     pipeline::CalibrateOptions o = calibrate_options(a, p, in);
     o.fit.method = method;
@@ -554,7 +591,10 @@ int run_compare(const FitArgs& a, const Prepared& p, const FitInput& in) {
     }
     best = std::min(best, static_cast<int>(out.verdict.rating));
     const pipeline::InputDescription desc{a.in.display_name(), in.columns, p.reader.axes, o.sensor};
-    methods.push_back(io::to_json(pipeline::make_record(out, desc)));
+    io::CalibrationRecord rec = pipeline::make_record(out, desc);
+    record_units(a, in, &rec, /*warn=*/!warned);
+    warned = true;
+    methods.push_back(io::to_json(rec));
     if (a.json) continue;
     const auto& c = out.calibration();
     fmt::print(
@@ -569,21 +609,6 @@ int run_compare(const FitArgs& a, const Prepared& p, const FitInput& in) {
         "{}\n",
         nlohmann::json{{"format", "magcal-compare"}, {"version", 1}, {"methods", methods}}.dump(2));
   return best == 3 ? kExitRefused : best == 2 ? kExitPoor : kExitOk;
-}
-
-// The input's units and frame, recorded in the calibration only when known: --units given, or
-// fixed by the input's format (--units wins, with a warning when they differ).
-void record_units(const FitArgs& a, const FitInput& in, io::CalibrationRecord* rec) {
-  if (in.mag_frame) rec->frame = *in.mag_frame;
-  if (in.mag_units && !a.units.empty() && *in.mag_units != a.units)
-    fmt::print(stderr,
-               "magcal fit: warning: {}: the input's format gives its samples in {}, and --units "
-               "says {}; recording {} (drop --units to record the format's)\n",
-               a.in.display_name(), *in.mag_units, a.units, a.units);
-  if (a.units.empty() && in.mag_units) rec->units = *in.mag_units;
-  if (a.units.empty()) return;
-  rec->units = a.units;
-  rec->counts_per_gauss = a.counts_per_gauss;
 }
 
 // The pipeline on the samples read, then the outputs.

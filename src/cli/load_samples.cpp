@@ -24,6 +24,27 @@ void print_input_warnings(std::string_view command, const io::InputReader& reade
     fmt::print(stderr, "magcal {}: warning: {}\n", command, w);
 }
 
+std::optional<std::string> format_units(io::InputFormat format) {
+  switch (format) {
+    case io::InputFormat::kUlog:
+      return "gauss";
+    case io::InputFormat::kDataflash:
+      return "mG";
+    case io::InputFormat::kSerialCapture:
+      return "uT";
+    case io::InputFormat::kDelimitedText:
+      break;
+  }
+  return std::nullopt;
+}
+
+void record_log_units(const io::InputReader& reader, io::CalibrationRecord* rec) {
+  const io::LogSamples* log = reader.log();
+  if (log == nullptr) return;
+  if (log->mag_units) rec->units = *log->mag_units;
+  if (log->mag_frame) rec->frame = *log->mag_frame;
+}
+
 namespace {
 
 /// What a log adds to the samples: format, unit, frame, gyroscope, times.

@@ -12,6 +12,7 @@
 #include <optional>
 #include <string_view>
 
+#include "magcal/io/calibration_json.hpp"
 #include "magcal/io/log_samples.hpp"
 #include "magcal/io/read_input.hpp"
 #include "magcal/io/sample_reader.hpp"
@@ -39,6 +40,15 @@ struct LoadedSamples {
 /// Prints a log reader's warnings on standard error ("magcal COMMAND: warning: ..."), and unless
 /// `quiet` a note of what was read from a log (topic, unit, frame).
 void print_input_warnings(std::string_view command, const io::InputReader& reader, bool quiet);
+
+/// The magnetometer's unit a format fixes, known from the first bytes before the input is read:
+/// "gauss" (ULog), "mG" (DataFlash), "uT" (a `Raw:`/`Uni:` capture), as the readers give it in
+/// io::LogSamples::mag_units; nullopt for delimited text.
+std::optional<std::string> format_units(io::InputFormat format);
+
+/// The unit and frame a log reader gave (io::LogSamples::mag_units, mag_frame), written into the
+/// calibration record; nothing for delimited text, which says neither.
+void record_log_units(const io::InputReader& reader, io::CalibrationRecord* rec);
 
 /// Reads every row of `path` ("-" = standard input, any format io::InputReader reads), with the
 /// extra columns `extra` (in place of options.extra_columns); prints the reader's warnings. Throws

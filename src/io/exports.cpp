@@ -422,6 +422,12 @@ ExportResult export_calibration(const CalibrationRecord& record, const ExportOpt
     res.warnings.push_back(
         "the calibration's verdict is poor (it was written with --accept-poor): check its "
         "reasons before loading it");
+  if (opt.format == ExportFormat::kArdupilot || opt.format == ExportFormat::kPx4)
+    res.notes.push_back(fmt::format(
+        "the exported parameters replace the old ones (the autopilot's current {}): they "
+        "calibrate the uncorrected field, as a log's magnetometer is read by default, so load "
+        "every line in place of the old values, not on top of them",
+        opt.format == ExportFormat::kArdupilot ? "COMPASS_OFS/DIA/ODI/SCALE" : "CAL_MAGn_*"));
   switch (opt.format) {
     case ExportFormat::kArdupilot:
       res.contents = ardupilot_file(record, opt, c, &res.warnings);
