@@ -119,6 +119,9 @@ def read(
     axes: str = "",
     accel_columns: str = "",
     skip_bad_rows: bool = False,
+    topic: str = "",  # a log's topic or message: sensor_mag, vehicle_magnetometer, MAG (--topic)
+    instance: Optional[int] = None,  # its instance (ULog multi_id, DataFlash I) (--instance)
+    autopilot_corrected: bool = False,  # DataFlash MAG as logged (--autopilot-corrected)
 ) -> ReadResult: ...
 
 class HeadingResult(TypedDict):

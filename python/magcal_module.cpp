@@ -227,8 +227,12 @@ PyFitResult fit(const py::object& samples, const std::string& method, const std:
 
 // The reader on a delimited-text file: arrays and what it detected.
 py::dict read_file(const std::string& path, const std::string& columns, const std::string& axes,
-                   const std::string& accel_columns, bool skip_bad_rows) {
+                   const std::string& accel_columns, bool skip_bad_rows, const std::string& topic,
+                   std::optional<unsigned> instance, bool autopilot_corrected) {
   magcal::io::ReaderOptions ro;
+  ro.log.topic = topic;
+  ro.log.instance = instance;
+  ro.log.autopilot_corrected = autopilot_corrected;
   ro.columns = columns;
   ro.accel_columns = accel_columns;
   ro.skip_bad_rows = skip_bad_rows;
@@ -619,12 +623,16 @@ PYBIND11_MODULE(magcal, m) {
         "The GIL is released.");
   m.def("read", &read_file, py::arg("path"), py::kw_only(), py::arg("columns") = "",
         py::arg("axes") = "", py::arg("accel_columns") = "", py::arg("skip_bad_rows") = false,
+        py::arg("topic") = "", py::arg("instance") = py::none(),
+        py::arg("autopilot_corrected") = false,
         "Reads a sample file as 'magcal fit' does, any format it reads (delimited text, PX4\n"
         "ULog, ArduPilot DataFlash, Raw:/Uni: captures, detected by content): dict with mag\n"
         "(N, 3), accel (N, 3) or None, lines (1-based; a log's sample number), columns and\n"
         "accel_columns (the header names found), format (csv, ulog, dataflash, serial), units\n"
         "and frame (None when the file does not say: gauss, mG, uT; sensor, ardupilot-body),\n"
         "source (a log's series, e.g. MAG[0]; None for text), warnings (a log reader's).\n"
+        "topic, instance, autopilot_corrected: a log's series, as 'magcal fit' --topic,\n"
+        "--instance and --autopilot-corrected choose it.\n"
         "Raises InputError naming file and line or byte offset.");
   m.def("heading", &heading, py::arg("mag"), py::arg("accel"), py::arg("calibration"),
         py::arg("declination") = py::none(), py::arg("frame") = "ned", py::kw_only(),

@@ -294,6 +294,11 @@ TEST_F(LogUnitsCli, UlogSensorMagRecordsGaussAndSensorFrameExportsToPx4AndHeadin
   EXPECT_NEAR(param(px4.out, "CAL_MAG0_XOFF"), b.x(), 1e-6);
   EXPECT_NEAR(param(px4.out, "CAL_MAG0_YOFF"), b.y(), 1e-6);
 
+  // magcal batch reads it through the same dispatch: the same record, byte for byte.
+  const auto batch = run("batch -q -d " + path("out") + " " + log);
+  ASSERT_EQ(batch.code, 0) << batch.err;
+  EXPECT_EQ(magcal::test::slurp(path("out/flight.json")), magcal::test::slurp(path("cal.json")));
+
   // --location's field strength is in the log's gauss, not uT.
   const auto loc =
       run("fit -o " + path("cal_loc.json") + " --location 47.37,8.54,0.4 --date 2026-06-01 " + log);

@@ -148,7 +148,10 @@ def test_calibration_json_round_trip_and_apply(cli, tmp_path):
 def test_heading_equals_cli(cli, tmp_path):
     cal_path = tmp_path / "cal.json"
     run_cli(cli, "fit", BROAD01, "-q", "--accept-poor", "-o", cal_path)
-    _, out, _ = run_cli(cli, "heading", "-c", cal_path, BROAD01, "--declination", "4.5")
+    # --filter none: the per-sample compass magcal.heading computes (BROAD01 has a gyroscope, so
+    # the CLI's default would be the orientation filter).
+    _, out, _ = run_cli(cli, "heading", "-c", cal_path, BROAD01, "--declination", "4.5",
+                        "--filter", "none")
     lines = out.splitlines()
     assert lines[0] == "heading_deg,pitch_deg,roll_deg,dip_deg,true_heading_deg,reliable"
     rows = np.loadtxt(lines[1:], delimiter=",")
@@ -229,3 +232,56 @@ def test_threads_fit_at_once():
         together = list(pool.map(lambda m: magcal.fit(m).hard_iron, mags))
     for a, t in zip(alone, together):
         np.testing.assert_array_equal(a, t)
+
+
+# Logs read through the one dispatch (magcal/io/read_input.hpp), as the CLI reads them.
+ULOG_SMALL = TESTS / "data" / "px4" / "sample_log_small_mag.ulg"
+ULOG_FLIGHT = TESTS / "data" / "px4" / "sample_sensor_combined.ulg"
+DATAFLASH = TESTS / "data" / "dataflash" / "flightdata_pilot_0004.BIN"
+
+
+def test_read_ulog_equals_pyulog_csv():
+    # vehicle_magnetometer of the bench log against pyulog's CSV export of the same topic (6
+    # significant digits there): the values, their count and what the reader says of them.
+    d = magcal.read(str(ULOG_SMALL), topic="vehicle_magnetometer")
+    assert d["format"] == "ulog" and d["units"] == "gauss" and d["frame"] == "px4-body"
+    assert d["source"] == "vehicle_magnetometer[0]"
+    assert any("after applying its stored calibration" in w for w in d["warnings"]), d["warnings"]
+    csv = np.loadtxt(TESTS / "data" / "px4" / "sample_log_small_vehicle_magnetometer.csv",
+                     delimiter=",", skiprows=1)
+    assert d["mag"].shape == (len(csv), 3)
+    np.testing.assert_allclose(d["mag"], csv[:, 1:4], rtol=0, atol=5e-6)
+    with pytest.raises(magcal.InputError, match="2 instances of topic 'sensor_mag' and none chosen"):
+        magcal.read(str(ULOG_SMALL))  # several magnetometer series and none chosen
+    raw = magcal.read(str(ULOG_SMALL), topic="sensor_mag", instance=1)
+    assert raw["frame"] == "sensor" and raw["source"] == "sensor_mag[1]" and len(raw["mag"]) == 6
+
+
+def test_ulog_fit_refused_as_the_cli_refuses(cli):
+    # The PX4 sample flight (sensor_combined, level): refused as planar by both, for one reason.
+    d = magcal.read(str(ULOG_FLIGHT))
+    assert d["format"] == "ulog" and d["units"] == "gauss"
+    code, _, err = run_cli(cli, "fit", ULOG_FLIGHT, "-q", check=False)
+    assert code == 4
+    with pytest.raises(magcal.Refused) as e:
+        magcal.fit(d["mag"], name=str(ULOG_FLIGHT), columns=d["columns"])
+    assert f"refused ({e.value.kind})" in err
+    assert e.value.reason.split(":")[0] in err
+
+
+def test_dataflash_fit_equals_cli_json(cli):
+    # The flight log (its verdict is poor: the CLI prints it all the same): the record, units
+    # ("mG") and frame ("ardupilot-body") included, equal to the CLI's to 1e-12.
+    d = magcal.read(str(DATAFLASH))
+    assert d["format"] == "dataflash" and d["units"] == "mG" and d["frame"] == "ardupilot-body"
+    assert d["source"] == "MAG[0]" and d["accel"] is None
+    r = magcal.fit(d["mag"], name=str(DATAFLASH), columns=d["columns"], units=d["units"],
+                   frame=d["frame"])
+    record = json.loads(r.to_json())
+    expected = cli_json(cli, "fit", DATAFLASH, "--json", "-q")
+    assert expected["units"] == "mG" and expected["frame"] == "ardupilot-body"
+    assert_same(record, expected)
+    # As logged (ArduPilot's calibration kept), it is another field: the option reaches the reader.
+    kept = magcal.read(str(DATAFLASH), autopilot_corrected=True)
+    assert kept["mag"].shape == d["mag"].shape
+    assert np.max(np.abs(kept["mag"] - d["mag"])) > 100  # mG: the old offsets are hundreds
