@@ -77,3 +77,27 @@ TEST(Coverage, APlanarTurnCoversOnlyItsBand) {
 }
 
 }  // namespace
+
+// The sector boundaries are a compile-time table (no libm, no RAM on a microcontroller): each
+// entry, in float and in double, must be bit for bit the runtime formula with std::sin and
+// std::cos, so that cells are what they were when the table was built at run time.
+template <typename Scalar>
+void expect_boundaries_match_libm() {
+  static_assert(CoverageMap::boundary<Scalar>(2, 0) == Scalar(0));  // usable at compile time
+  for (int b = 0; b < CoverageMap::kBands; ++b) {
+    const int cells = CoverageMap::kBandCells[static_cast<std::size_t>(b)];
+    if (cells == 1) continue;
+    for (int j = 0; j <= cells; ++j)
+      EXPECT_EQ(CoverageMap::boundary<Scalar>(b, j), CoverageMap::boundary_from_libm<Scalar>(b, j))
+          << "band " << b << " boundary " << j;
+  }
+}
+
+TEST(Coverage, BoundaryTableMatchesLibm) {
+  expect_boundaries_match_libm<float>();
+  expect_boundaries_match_libm<double>();
+  // Boundaries rise within each band (the sector search relies on it).
+  for (int b = 1; b + 1 < CoverageMap::kBands; ++b)
+    for (int j = 0; j < CoverageMap::kBandCells[static_cast<std::size_t>(b)]; ++j)
+      EXPECT_LT(CoverageMap::boundary<float>(b, j), CoverageMap::boundary<float>(b, j + 1));
+}

@@ -62,41 +62,98 @@ class CoverageMap {
   /// boundaries' diamond angles, without the arc tangent (several times cheaper, and exact to
   /// rounding, since the map from angle to diamond angle preserves order).
   template <typename Scalar>
-  static Scalar diamond_angle(Scalar x, Scalar y) {
-    const Scalar ax = std::fabs(x), ay = std::fabs(y);
+  static constexpr Scalar diamond_angle(Scalar x, Scalar y) {
+    const Scalar ax = x < 0 ? -x : x, ay = y < 0 ? -y : y;
     const Scalar t = ax + ay > 0 ? ay / (ax + ay) : Scalar(0);
-    // Quadrant by table, not by branches (random directions would mispredict them).
-    static constexpr Scalar kBase[4] = {2, 2, 4, 0};  // [right * 2 + upper]
-    static constexpr Scalar kSign[4] = {1, -1, -1, 1};
     const int q = (x >= 0 ? 2 : 0) + (y >= 0 ? 1 : 0);
-    return kBase[q] + kSign[q] * t;
+    return kQuadrantBase<Scalar>[q] + kQuadrantSign<Scalar>[q] * t;
   }
 
  private:
+  // Quadrant by table, not by branches (random directions would mispredict them); [right * 2 +
+  // upper].
+  template <typename Scalar>
+  static constexpr Scalar kQuadrantBase[4] = {2, 2, 4, 0};
+  template <typename Scalar>
+  static constexpr Scalar kQuadrantSign[4] = {1, -1, -1, 1};
   static constexpr int kMaxBandCells = 34;
   /// The first cell of each band.
   static constexpr std::array<int, kBands> kBandFirst = {0, 1, 16, 50, 84, 99};
 
+  // sin and cos of a double angle a in [0, 2 pi) at compile time, without libm: the quadrant's
+  // multiple of pi / 2 taken off in long double, then Taylor series to below long double's
+  // rounding. Rounded to double they equal the host's std::sin / std::cos (correctly rounded
+  // there), which the test coverage_boundary_table_matches_libm checks entry by entry.
+  static constexpr long double kHalfPi = 1.570796326794896619231321691639751442L;
+  static constexpr long double taylor_sin(long double r) {
+    long double term = r, sum = r;
+    for (int n = 1; n < 14; ++n) {
+      term *= -r * r / static_cast<long double>((2 * n) * (2 * n + 1));
+      sum += term;
+    }
+    return sum;
+  }
+  static constexpr long double taylor_cos(long double r) {
+    long double term = 1, sum = 1;
+    for (int n = 1; n < 14; ++n) {
+      term *= -r * r / static_cast<long double>((2 * n - 1) * (2 * n));
+      sum += term;
+    }
+    return sum;
+  }
+  static constexpr void sin_cos(double a, double* s, double* c) {
+    const long double x = a;
+    const int q = static_cast<int>(x / kHalfPi + 0.5L);
+    const long double r = x - static_cast<long double>(q) * kHalfPi;
+    const long double sr = taylor_sin(r), cr = taylor_cos(r);
+    const long double sv[4] = {sr, cr, -sr, -cr};
+    const long double cv[4] = {cr, -sr, -cr, sr};
+    *s = static_cast<double>(sv[q & 3]);
+    *c = static_cast<double>(cv[q & 3]);
+  }
+
   // Diamond angles of the sector boundaries 2 pi j / cells of each band, j = 0 .. cells - 1, and
-  // a sentinel above every diamond angle at j = cells.
+  // a sentinel above every diamond angle at j = cells: a compile-time constant (in flash on a
+  // microcontroller, no RAM, no double arithmetic at run time).
   template <typename Scalar>
   struct Boundaries {
     std::array<std::array<Scalar, kMaxBandCells + 1>, kBands> d{};
-    Boundaries() {
+    constexpr Boundaries() {
       for (int b = 0; b < kBands; ++b) {
         const int cells = kBandCells[static_cast<std::size_t>(b)];
         auto& row = d[static_cast<std::size_t>(b)];
         for (int j = 0; j < cells; ++j) {
           const double a = 2.0 * 3.14159265358979323846 * j / cells;
-          row[static_cast<std::size_t>(j)] =
-              static_cast<Scalar>(diamond_angle<double>(std::cos(a), std::sin(a)));
+          double s = 0, c = 0;
+          sin_cos(a, &s, &c);
+          row[static_cast<std::size_t>(j)] = static_cast<Scalar>(diamond_angle<double>(c, s));
         }
         row[0] = 0;
         row[static_cast<std::size_t>(cells)] = 5;
       }
     }
   };
+  template <typename Scalar>
+  static constexpr Boundaries<Scalar> kBoundaries{};
 
+ public:
+  /// The diamond angle of sector boundary j of band b as cell_of_in<Scalar> compares it (j = 0:
+  /// 0; j = the band's cells: the sentinel 5), and the same computed at run time with std::sin and
+  /// std::cos (for the test that the compile-time table is that formula).
+  template <typename Scalar>
+  static constexpr Scalar boundary(int b, int j) {
+    return kBoundaries<Scalar>.d[static_cast<std::size_t>(b)][static_cast<std::size_t>(j)];
+  }
+  template <typename Scalar>
+  static Scalar boundary_from_libm(int b, int j) {
+    const int cells = kBandCells[static_cast<std::size_t>(b)];
+    if (j == 0) return 0;
+    if (j >= cells) return 5;
+    const double a = 2.0 * 3.14159265358979323846 * j / cells;
+    return static_cast<Scalar>(diamond_angle<double>(std::cos(a), std::sin(a)));
+  }
+
+ private:
   // The sector of band b that azimuth atan2(y, x) falls in: the last boundary at or below its
   // diamond angle. The diamond angle is within 4.1 degrees of the azimuth (in quarter turns),
   // less than half the narrowest sector (360 / 34 degrees), so the guess from it is off by at
@@ -105,8 +162,7 @@ class CoverageMap {
   static int sector_of(Scalar x, Scalar y, int b) {
     const int cells = kBandCells[static_cast<std::size_t>(b)];
     if (cells == 1) return 0;
-    static const Boundaries<Scalar> table;
-    const auto& d = table.d[static_cast<std::size_t>(b)];
+    const auto& d = kBoundaries<Scalar>.d[static_cast<std::size_t>(b)];
     const Scalar a = diamond_angle<Scalar>(x, y);
     int k = static_cast<int>(a * Scalar(0.25) * static_cast<Scalar>(cells));
     k = k < cells ? k : cells - 1;
