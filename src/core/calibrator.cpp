@@ -118,10 +118,12 @@ float decrement_for(int n, const std::array<float, 45>& jtj, const std::array<fl
                     Vector3<float>* b_inverse_diagonal) {
   const Eigen::Matrix<float, 9, 9> h = unpack(jtj, n);
   const Eigen::Matrix<float, 9, 1> g = gradient(jtr, n);
-  Eigen::Matrix<float, 9, 1> x;
-  if (!detail::solve_spd<float, 9>(h, g, &x)) return -1.0f;
+  // solve_spd's test and solve, with the one factorisation also giving (J^T J)^-1's diagonal.
+  const Eigen::LDLT<Eigen::Matrix<float, 9, 9>> ldlt(h);
+  if (!detail::spd_usable<float, 9>(ldlt)) return -1.0f;
+  const Eigen::Matrix<float, 9, 1> x = ldlt.solve(g);
+  if (!x.allFinite()) return -1.0f;
   if (b_inverse_diagonal) {
-    const Eigen::LDLT<Eigen::Matrix<float, 9, 9>> ldlt(h);
     for (int i = 0; i < 3; ++i) {
       Eigen::Matrix<float, 9, 1> e = Eigen::Matrix<float, 9, 1>::Zero();
       e(i) = 1.0f;
@@ -662,7 +664,7 @@ void Calibrator::end_histogram() {
 // Stores the model's result in input units with its figures, then the next model.
 void Calibrator::record_model(FitStatus status) {
   Fit& f = fit_;
-  const int m = f.model, k = shape_count(m), n = 3 + k;
+  const int m = f.model, k = shape_count(m);
   const std::size_t mi = static_cast<std::size_t>(m);
   const Matrix3<float> wu = shape_matrix(&f.theta[3], k);
   Eigen::SelfAdjointEigenSolver<Matrix3<float>> eig;
@@ -678,25 +680,33 @@ void Calibrator::record_model(FitStatus status) {
   c.soft_iron = wu / f.scale;
   c.field_strength = 1.0f;
   c.model = kind_of(m);
-  c = c.with_unit_determinant();
+  f.result[mi] = c.with_unit_determinant();
+  f.status = status;
+  f.phase = Fit::Phase::kRecord;  // its uncertainty in the next slice (one factorisation)
+}
+
+// The recorded model's predicted hard-iron sigma and noise, then the next model.
+void Calibrator::record_figures() {
+  Fit& f = fit_;
+  const int m = f.model, k = shape_count(m), n = 3 + k;
+  const std::size_t mi = static_cast<std::size_t>(m);
+  const Calibration<float>& c = f.result[mi];
   Vector3<float> b_inv = Vector3<float>::Zero();
   decrement_for(n, f.cur_jtj, f.cur_jtr, &b_inv);
   const float dof = static_cast<float>(f.count) - static_cast<float>(n);
   const float sigma_n = f.robust ? f.sigma : dof > 0 ? std::sqrt(2.0f * f.cur_cost / dof) : 0.0f;
-  f.result[mi] = c;
   f.cost[mi] = f.cur_cost;
   f.noise[mi] = sigma_n * f.scale;
   f.b_sigma[mi] = (sigma_n * f.scale) * b_inv.cwiseMax(0.0f).cwiseSqrt();
   f.loss_t[mi] = f.robust ? kCauchyTuning * f.sigma * f.scale : 0.0f;
   f.ok[mi] = c.soft_iron.allFinite() && c.hard_iron.allFinite() && f.b_sigma[mi].allFinite();
-  f.status = status;
   next_model();
 }
 
 void Calibrator::next_model() {
   Fit& f = fit_;
   if (f.model == 2) {
-    choose();
+    f.phase = Fit::Phase::kChoose;  // in the next slice
     return;
   }
   // The next model starts from this one's solution (or, when it failed, from the last usable).
@@ -825,6 +835,12 @@ StepResult Calibrator::step() {
       break;
     case Fit::Phase::kStep:
       damped_step();
+      break;
+    case Fit::Phase::kRecord:
+      record_figures();
+      break;
+    case Fit::Phase::kChoose:
+      choose();
       break;
     // A pass's slices scan the buffer; the slice after the last one ends the pass (its
     // solve, histogram or comparison), so that no slice does both.
