@@ -3,7 +3,11 @@
 # libstdc++-arm-none-eabi-newlib; scripts/setup.sh installs them).
 #
 #   cmake -S tests/target -B build-target \
-#     -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi-cortex-m4f.cmake -DCMAKE_BUILD_TYPE=MinSizeRel
+#     -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi-cortex-m4f.cmake -DCMAKE_BUILD_TYPE=Release \
+#     -DCMAKE_C_FLAGS_RELEASE="-O2 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG"
+#
+# -O2 is the measured choice (docs/embedded.md, "Measured on the Cortex-M4F"): about 1 % more
+# flash than -Os and about half the instructions per call.
 #
 # Flags: -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 (float in FPU registers and
 # instructions; double is software floating point on this FPU), C++ without exceptions, RTTI or

@@ -113,24 +113,28 @@ bool damped_step_for(int n, const std::array<float, 45>& jtj, const std::array<f
 }
 
 // The Newton decrement g^T (J^T J)^-1 g / 2 (ml_fit.cpp, decrement_converged); -1 when singular.
-// With b_inverse_diagonal: also the diagonal of (J^T J)^-1 over b, for the uncertainty.
-float decrement_for(int n, const std::array<float, 45>& jtj, const std::array<float, 9>& jtr,
-                    Vector3<float>* b_inverse_diagonal) {
-  const Eigen::Matrix<float, 9, 9> h = unpack(jtj, n);
+float decrement_for(int n, const std::array<float, 45>& jtj, const std::array<float, 9>& jtr) {
   const Eigen::Matrix<float, 9, 1> g = gradient(jtr, n);
-  // solve_spd's test and solve, with the one factorisation also giving (J^T J)^-1's diagonal.
-  const Eigen::LDLT<Eigen::Matrix<float, 9, 9>> ldlt(h);
-  if (!detail::spd_usable<float, 9>(ldlt)) return -1.0f;
-  const Eigen::Matrix<float, 9, 1> x = ldlt.solve(g);
-  if (!x.allFinite()) return -1.0f;
-  if (b_inverse_diagonal) {
-    for (int i = 0; i < 3; ++i) {
-      Eigen::Matrix<float, 9, 1> e = Eigen::Matrix<float, 9, 1>::Zero();
-      e(i) = 1.0f;
-      (*b_inverse_diagonal)(i) = ldlt.solve(e)(i);
-    }
-  }
+  Eigen::Matrix<float, 9, 1> x;
+  if (!detail::solve_spd<float, 9>(unpack(jtj, n), g, &x)) return -1.0f;
   return 0.5f * g.dot(x);
+}
+
+// The diagonal of (J^T J)^-1 over b, for the uncertainty; zero where decrement_for would find the
+// system singular. One factorisation and three solves (before, two factorisations): the decrement's
+// solve is not repeated, its finiteness is that of the gradient (a finite gradient through a
+// factorisation that passed spd_usable's condition test gives a finite solution).
+Vector3<float> b_inverse_diagonal(int n, const std::array<float, 45>& jtj,
+                                  const std::array<float, 9>& jtr) {
+  Vector3<float> d = Vector3<float>::Zero();
+  const Eigen::LDLT<Eigen::Matrix<float, 9, 9>> ldlt(unpack(jtj, n));
+  if (!detail::spd_usable<float, 9>(ldlt) || !gradient(jtr, n).allFinite()) return d;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Matrix<float, 9, 1> e = Eigen::Matrix<float, 9, 1>::Zero();
+    e(i) = 1.0f;
+    d(i) = ldlt.solve(e)(i);
+  }
+  return d;
 }
 
 // Cauchy rho(r) = t^2 / 2 log(1 + (r / t)^2) and its IRLS weight 1 / (1 + (r / t)^2); t = 0:
@@ -554,7 +558,7 @@ void Calibrator::end_pass() {
 void Calibrator::solve_step() {
   Fit& f = fit_;
   const int n = 3 + shape_count(f.model);
-  const float dec = decrement_for(n, f.cur_jtj, f.cur_jtr, nullptr);
+  const float dec = decrement_for(n, f.cur_jtj, f.cur_jtr);
   if (dec < 0) {
     finish_model(f.iteration == 0 ? FitStatus::kDegenerate : FitStatus::kConverged);
     return;
@@ -664,7 +668,7 @@ void Calibrator::end_histogram() {
 // Stores the model's result in input units with its figures, then the next model.
 void Calibrator::record_model(FitStatus status) {
   Fit& f = fit_;
-  const int m = f.model, k = shape_count(m);
+  const int m = f.model, k = shape_count(m), n = 3 + k;
   const std::size_t mi = static_cast<std::size_t>(m);
   const Matrix3<float> wu = shape_matrix(&f.theta[3], k);
   Eigen::SelfAdjointEigenSolver<Matrix3<float>> eig;
@@ -680,33 +684,24 @@ void Calibrator::record_model(FitStatus status) {
   c.soft_iron = wu / f.scale;
   c.field_strength = 1.0f;
   c.model = kind_of(m);
-  f.result[mi] = c.with_unit_determinant();
-  f.status = status;
-  f.phase = Fit::Phase::kRecord;  // its uncertainty in the next slice (one factorisation)
-}
-
-// The recorded model's predicted hard-iron sigma and noise, then the next model.
-void Calibrator::record_figures() {
-  Fit& f = fit_;
-  const int m = f.model, k = shape_count(m), n = 3 + k;
-  const std::size_t mi = static_cast<std::size_t>(m);
-  const Calibration<float>& c = f.result[mi];
-  Vector3<float> b_inv = Vector3<float>::Zero();
-  decrement_for(n, f.cur_jtj, f.cur_jtr, &b_inv);
+  c = c.with_unit_determinant();
+  const Vector3<float> b_inv = b_inverse_diagonal(n, f.cur_jtj, f.cur_jtr);
   const float dof = static_cast<float>(f.count) - static_cast<float>(n);
   const float sigma_n = f.robust ? f.sigma : dof > 0 ? std::sqrt(2.0f * f.cur_cost / dof) : 0.0f;
+  f.result[mi] = c;
   f.cost[mi] = f.cur_cost;
   f.noise[mi] = sigma_n * f.scale;
   f.b_sigma[mi] = (sigma_n * f.scale) * b_inv.cwiseMax(0.0f).cwiseSqrt();
   f.loss_t[mi] = f.robust ? kCauchyTuning * f.sigma * f.scale : 0.0f;
   f.ok[mi] = c.soft_iron.allFinite() && c.hard_iron.allFinite() && f.b_sigma[mi].allFinite();
+  f.status = status;
   next_model();
 }
 
 void Calibrator::next_model() {
   Fit& f = fit_;
   if (f.model == 2) {
-    f.phase = Fit::Phase::kChoose;  // in the next slice
+    choose();
     return;
   }
   // The next model starts from this one's solution (or, when it failed, from the last usable).
@@ -835,12 +830,6 @@ StepResult Calibrator::step() {
       break;
     case Fit::Phase::kStep:
       damped_step();
-      break;
-    case Fit::Phase::kRecord:
-      record_figures();
-      break;
-    case Fit::Phase::kChoose:
-      choose();
       break;
     // A pass's slices scan the buffer; the slice after the last one ends the pass (its
     // solve, histogram or comparison), so that no slice does both.

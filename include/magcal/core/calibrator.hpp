@@ -19,10 +19,9 @@
 //
 // Fit. Every fit_interval stored samples a fit starts; step() advances it by one slice: at most
 // samples_per_slice residual evaluations (a pass over the buffer is several slices), or one 9 x 9
-// factorisation with its solves, or the bookkeeping at the end of a pass, or the model choice. A
-// 100 Hz loop that calls step() once per sample therefore never stalls. While a fit runs the buffer
-// is frozen (samples are checked against the current calibration and counted, but not stored). The
-// fit:
+// factorisation with its solves, or the bookkeeping at the end of a pass. A 100 Hz loop that calls
+// step() once per sample therefore never stalls. While a fit runs the buffer is frozen (samples
+// are checked against the current calibration and counted, but not stored). The fit:
 //   1. one pass: the samples' mean, RMS radius and scatter (normalisation and geometry);
 //   2. the offset model (W = s I) by Levenberg-Marquardt on the geometric residual (ml_fit.hpp's
 //      cost and parametrisation, in float), from b = the buffer's mean; then the diagonal model
@@ -223,17 +222,7 @@ class Calibrator {
  private:
   // The running fit's state: the pass over the buffer and the model being fitted.
   struct Fit {
-    enum class Phase : std::uint8_t {
-      kIdle,
-      kGather,
-      kPass,
-      kSolve,
-      kStep,
-      kHistogram,
-      kRecord,  // a model's uncertainty (one factorisation), then the next model
-      kChoose,  // the geometry gate and the model choice
-      kCompare
-    };
+    enum class Phase : std::uint8_t { kIdle, kGather, kPass, kSolve, kStep, kHistogram, kCompare };
     Phase phase = Phase::kIdle;
     std::uint8_t model = 0;   // 0 offset, 1 diagonal, 2 full
     std::uint8_t robust = 0;  // 1 while the Cauchy refinement runs
@@ -293,7 +282,6 @@ class Calibrator {
   void finish_model(FitStatus status);
   void end_histogram();
   void record_model(FitStatus status);
-  void record_figures();
   void next_model();
   void choose();
   void accept();

@@ -27,6 +27,14 @@ class CoverageMap {
       1.0 - 2.0 * 1 / kCells,  1.0 - 2.0 * 16 / kCells, 1.0 - 2.0 * 50 / kCells,
       1.0 - 2.0 * 84 / kCells, 1.0 - 2.0 * 99 / kCells, -1.0};
 
+  /// kBandLowerZ rounded to Scalar at compile time (a float build converts no double at run time:
+  /// software floating point on a single-precision FPU).
+  template <typename Scalar>
+  static constexpr std::array<Scalar, kBands> kBandLowerZIn = {
+      static_cast<Scalar>(kBandLowerZ[0]), static_cast<Scalar>(kBandLowerZ[1]),
+      static_cast<Scalar>(kBandLowerZ[2]), static_cast<Scalar>(kBandLowerZ[3]),
+      static_cast<Scalar>(kBandLowerZ[4]), static_cast<Scalar>(kBandLowerZ[5])};
+
   void reset() { counts_.fill(0); }
 
   /// Counts one direction (any non-zero vector: only its direction matters).
@@ -51,7 +59,7 @@ class CoverageMap {
     if (!(n > 0) || !std::isfinite(n)) return -1;
     int band = 0;  // the number of band edges above z / n
     for (int b = 0; b + 1 < kBands; ++b)
-      band += z < static_cast<Scalar>(kBandLowerZ[static_cast<std::size_t>(b)]) * n ? 1 : 0;
+      band += z < kBandLowerZIn<Scalar>[static_cast<std::size_t>(b)] * n ? 1 : 0;
     return kBandFirst[static_cast<std::size_t>(band)] + sector_of<Scalar>(x, y, band);
   }
   static int cell_of(double x, double y, double z) { return cell_of_in<double>(x, y, z); }
