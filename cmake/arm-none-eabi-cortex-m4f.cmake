@@ -6,7 +6,7 @@
 #     -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi-cortex-m4f.cmake -DCMAKE_BUILD_TYPE=Release \
 #     -DCMAKE_C_FLAGS_RELEASE="-O2 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG"
 #
-# -O2 is the measured choice (docs/embedded.md, "Measured on the Cortex-M4F"): about 1 % more
+# -O2 is the measured choice (docs/embedded.md, "Measured on the Cortex-M4F"): about 2 % more
 # flash than -Os and about half the instructions per call.
 #
 # Flags: -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 (float in FPU registers and

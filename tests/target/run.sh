@@ -26,7 +26,7 @@ launcher_args=()
 if [ -n "$launcher" ]; then
   launcher_args=(-DCMAKE_C_COMPILER_LAUNCHER="$launcher" -DCMAKE_CXX_COMPILER_LAUNCHER="$launcher")
 fi
-# -O2, not -Os: measured on this target (docs/embedded.md), -O2 costs about 1 % more flash and
+# -O2, not -Os: measured on this target (docs/embedded.md), -O2 costs about 2 % more flash and
 # halves the instructions per call (at -Os, Eigen's small fixed-size loops are not unrolled).
 cmake -S "$src/tests/target" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_C_FLAGS_RELEASE="-O2 -DNDEBUG" -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG" \
