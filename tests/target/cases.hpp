@@ -113,6 +113,67 @@ void make_pose(const Pose& pose, core::Vector3<Scalar>* m_body, core::Vector3<Sc
   }
 }
 
+/// The orientation filter's case: kAhrsUpdates updates at 100 Hz of gyroscope, accelerometer and
+/// magnetometer, the sensor turning at a body rate that varies smoothly (up to about 60 deg/s on
+/// every axis) from the world's orientation (identity, ENU), in a field of 50 (uT) at dip 60
+/// degrees, g = 9.80665, with a constant gyroscope bias and noise (sums of four uniforms). The true
+/// q_world_sensor is integrated in double as the filter does (rate held over each interval).
+inline constexpr int kAhrsUpdates = 500;
+inline constexpr double kAhrsDt = 0.01;
+inline constexpr std::uint32_t kAhrsSeed = 4242u;
+
+class AhrsStream {
+ public:
+  explicit AhrsStream(std::uint32_t seed = kAhrsSeed) : lcg_(seed) {}
+  /// The next samples (rounded to float, as Scalar), and the true orientation after the gyroscope
+  /// sample's interval (w, x, y, z), at which the accelerometer and magnetometer are sampled.
+  template <typename Scalar>
+  void next(core::Vector3<Scalar>* gyro, core::Vector3<Scalar>* accel, core::Vector3<Scalar>* mag) {
+    const double t = kAhrsDt * step_++;
+    const double w[3] = {0.9 * std::sin(0.7 * t), 0.8 * std::cos(0.45 * t),
+                         0.6 + 0.4 * std::sin(0.3 * t)};
+    // q <- q * exp(w dt / 2)
+    const double wn = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    const double half = 0.5 * wn * kAhrsDt;
+    const double c = std::cos(half), sn = std::sin(half) / wn;
+    const double d[4] = {c, w[0] * sn, w[1] * sn, w[2] * sn};
+    const double a[4] = {q_[0], q_[1], q_[2], q_[3]};
+    q_[0] = a[0] * d[0] - a[1] * d[1] - a[2] * d[2] - a[3] * d[3];
+    q_[1] = a[0] * d[1] + a[1] * d[0] + a[2] * d[3] - a[3] * d[2];
+    q_[2] = a[0] * d[2] - a[1] * d[3] + a[2] * d[0] + a[3] * d[1];
+    q_[3] = a[0] * d[3] + a[1] * d[2] - a[2] * d[1] + a[3] * d[0];
+    const double n = std::sqrt(q_[0] * q_[0] + q_[1] * q_[1] + q_[2] * q_[2] + q_[3] * q_[3]);
+    for (double& v : q_) v /= n;
+    // R = R(q), v_sensor = R^T v_world
+    const double qw = q_[0], qx = q_[1], qy = q_[2], qz = q_[3];
+    const double r[3][3] = {
+        {1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)},
+        {2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)},
+        {2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)}};
+    const double f_world[3] = {0.0, 0.0, 9.80665};
+    const double m_world[3] = {0.0, 50.0 * 0.5, -50.0 * 0.8660254037844386};
+    for (int k = 0; k < 3; ++k) {
+      double f = 0, m = 0;
+      for (int j = 0; j < 3; ++j) {
+        f += r[j][k] * f_world[j];
+        m += r[j][k] * m_world[j];
+      }
+      (*gyro)[k] =
+          static_cast<Scalar>(static_cast<float>(w[k] + kGyroBias[k] + 0.002 * lcg_.normal()));
+      (*accel)[k] = static_cast<Scalar>(static_cast<float>(f + 0.02 * lcg_.normal()));
+      (*mag)[k] = static_cast<Scalar>(static_cast<float>(m + 0.1 * lcg_.normal()));
+    }
+  }
+  /// The true q_world_sensor after the last next(): w, x, y, z.
+  const double* truth() const { return q_; }
+
+ private:
+  static constexpr double kGyroBias[3] = {0.004, -0.003, 0.002};  // rad/s
+  Lcg lcg_;
+  int step_ = 0;
+  double q_[4] = {1, 0, 0, 0};
+};
+
 /// Points of the geomagnetic case (WMM2025): latitude, longitude (degrees), height (km), year.
 struct GeomagPoint {
   double latitude_deg, longitude_deg, height_km, year;

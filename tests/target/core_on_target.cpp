@@ -1,6 +1,7 @@
 // core_on_target.cpp - magcal::core on the Cortex-M4F (QEMU mps2-an386): every seed method, the
 // ML fit and heading in float, the geomagnetic model in double (software floating point on this
-// FPU), on the inputs of cases.hpp. Prints one line per result ("key value..."), which
+// FPU), the orientation filter in float (one update of the three sensors at a time), on the inputs
+// of cases.hpp. Prints one line per result ("key value..."), which
 // host_reference compares with the host's double results, and the instructions each call took
 // ("instructions key count", counted under -icount shift=6, target_support.h) and the stack it
 // used ("stack key bytes").
@@ -14,6 +15,7 @@
 #include "magcal/core/heading.hpp"
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
+#include "magcal/core/orientation_filter.hpp"
 #include "magcal/core/sphere_fit.hpp"
 #include "target_support.h"
 
@@ -178,6 +180,41 @@ int main() {
     char key[16];
     snprintf(key, sizeof key, "geomag%d", i);
     print_values(key, v, 8, 17);
+  }
+  {  // the orientation filter (float): update_gyro, update_accel, update_mag as one update
+    core::OrientationFilter<float> filter;
+    target::AhrsStream stream;
+    Cost first{0, 0}, worst{0, 0};
+    std::uint64_t total = 0;
+    for (int i = 0; i < target::kAhrsUpdates; ++i) {
+      V3 gyro, accel, mag;
+      stream.next(&gyro, &accel, &mag);
+      const float dt = static_cast<float>(target::kAhrsDt);
+      const Cost c = measure([&] {
+        filter.update_gyro(gyro, dt);
+        filter.update_accel(accel, dt);
+        filter.update_mag(mag, dt);
+      });
+      if (i == 0) {
+        first = c;  // initialises the tilt and the heading: reported apart
+        continue;
+      }
+      total += c.instructions;
+      if (c.instructions > worst.instructions) worst.instructions = c.instructions;
+      if (c.stack_bytes > worst.stack_bytes) worst.stack_bytes = c.stack_bytes;
+    }
+    print_cost("ahrs_update", worst);
+    print_cost("ahrs_update_mean",
+               {static_cast<std::uint32_t>(total / (target::kAhrsUpdates - 1)), worst.stack_bytes});
+    print_cost("ahrs_update_first", first);
+    const Eigen::Quaternionf q = filter.orientation();
+    const double v[6] = {q.w(),
+                         q.x(),
+                         q.y(),
+                         q.z(),
+                         filter.heading_initialised() ? 1.0 : 0.0,
+                         filter.mag_disturbed() ? 1.0 : 0.0};
+    print_values("ahrs", v, 6, 9);
   }
   target_write("done\n");
   return 0;

@@ -1,13 +1,16 @@
 // host_reference.cpp - the host's double reference for the on-target run (core_on_target.cpp):
 // recomputes every result on the same inputs (cases.hpp) in double and checks that the target's
 // float results lie within the stated tolerances, the target's double results (the geomagnetic
-// model) within rounding, and that the instruction counter reads 30,002 instructions as such.
+// model) within rounding, the orientation filter's final quaternion within rounding of the host's
+// run of the same float code (and near the true orientation), and that the instruction counter
+// reads 30,002 instructions as such.
 //
 //   host_reference core TARGET_OUTPUT_FILE          (core_on_target's output)
 //   host_reference calibrator TARGET_OUTPUT_FILE    (calibrator_on_target's output)
 //
 // Prints a line per compared result with the largest difference seen and its tolerance; exits 1
 // when any result is missing, differs beyond its tolerance, or the target did not finish.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +29,7 @@
 #include "magcal/core/heading.hpp"
 #include "magcal/core/minmax.hpp"
 #include "magcal/core/ml_fit.hpp"
+#include "magcal/core/orientation_filter.hpp"
 #include "magcal/core/sphere_fit.hpp"
 
 namespace {
@@ -54,6 +58,18 @@ constexpr double kGeomagToleranceDeg = 1e-9;
 // calibrator's float Levenberg-Marquardt ends at the same minimum, to the same rounding.
 constexpr double kCalibratorTolerance = 2e-4;
 constexpr double kCalibratorVsMlTolerance = 2e-4;
+
+// The orientation filter: the host runs the same float code on the same samples; the compilers'
+// contraction of a * b + c (the target fuses into vfma, x86-64 without -march does not) and the
+// libraries' last bits of sqrtf, atan2f, sinf, cosf differ by an ulp or so per update; over 500
+// updates these add up to a few 1e-6 in the quaternion's components, the filter's corrections
+// pulling both back towards the same measurements. 1e-4 (0.01 degree) leaves room and is far
+// below the filter's error against the truth (kAhrsTruthToleranceDeg). The same decisions (heading
+// initialised, field undisturbed) are required.
+constexpr double kAhrsTolerance = 1e-4;
+// Against the true orientation of the case (cases.hpp): after 5 s of rotation with a gyroscope
+// bias of 0.3 deg/s and sensor noise, the filter's attitude and heading are within a degree or two.
+constexpr double kAhrsTruthToleranceDeg = 3.0;
 
 int g_failures = 0;
 
@@ -228,6 +244,40 @@ void check_core(const Output& out) {
   }
 }
 
+void check_ahrs(const Output& out) {
+  core::OrientationFilter<float> filter;
+  target::AhrsStream stream;
+  for (int i = 0; i < target::kAhrsUpdates; ++i) {
+    core::Vector3<float> gyro, accel, mag;
+    stream.next(&gyro, &accel, &mag);
+    const float dt = static_cast<float>(target::kAhrsDt);
+    filter.update_gyro(gyro, dt);
+    filter.update_accel(accel, dt);
+    filter.update_mag(mag, dt);
+  }
+  const Eigen::Quaternionf q = filter.orientation();
+  const std::vector<double> got = numbers(out, "ahrs", 6);
+  compare("ahrs", got,
+          {q.w(), q.x(), q.y(), q.z(), filter.heading_initialised() ? 1.0 : 0.0,
+           filter.mag_disturbed() ? 1.0 : 0.0},
+          {kAhrsTolerance, kAhrsTolerance, kAhrsTolerance, kAhrsTolerance, 0.5, 0.5}, "");
+  // The angle between the target's orientation and the truth, and the host's.
+  const double* t = stream.truth();
+  const Eigen::Quaterniond truth(t[0], t[1], t[2], t[3]);
+  auto angle_deg = [&](const Eigen::Quaterniond& a) {
+    return 2.0 * std::acos(std::min(1.0, std::fabs(a.normalized().dot(truth)))) * 57.29577951308232;
+  };
+  const double host_deg = angle_deg(q.cast<double>());
+  double target_deg = 180.0;
+  if (got.size() == 6) target_deg = angle_deg(Eigen::Quaterniond(got[0], got[1], got[2], got[3]));
+  const bool ok = target_deg <= kAhrsTruthToleranceDeg && host_deg <= kAhrsTruthToleranceDeg;
+  std::printf(
+      "%s ahrs_vs_truth    angle to the true orientation: target %.3g deg, host %.3g deg, "
+      "tolerance %.3g\n",
+      ok ? "ok  " : "FAIL", target_deg, host_deg, kAhrsTruthToleranceDeg);
+  if (!ok) ++g_failures;
+}
+
 void check_calibrator(const Output& out) {
   core::Calibrator calibrator;
   target::TumbleStream stream(target::kStreamSeed);
@@ -318,6 +368,7 @@ int main(int argc, char** argv) {
   }
   if (mode == "core") {
     check_core(out);
+    check_ahrs(out);
   } else {
     check_calibrator(out);
   }
